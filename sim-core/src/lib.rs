@@ -1,0 +1,31 @@
+//! # sim-core: the scraper conveyor plant and its PLC logic
+//!
+//! A pure library: no I/O, no clocks, no threads. [`Simulation::step`] advances one control tick
+//! (1 ms by default) with fixed RK4 substeps (0.5 ms) of the plant of MODEL.md: three drives
+//! (supply, double-cage induction motor, fluid coupling, shaft, gearbox) on an elastic chain
+//! loop, with the switchgear and protections of §10 and the transducers of §9.
+//!
+//! Determinism: the same [`Params`], seed and commands give bit-identical [`Outputs`]; all
+//! transcendental functions come from the pure-Rust `libm`.
+
+pub mod command;
+pub mod equivalent_circuit;
+pub mod fault;
+pub mod outputs;
+pub mod params;
+pub mod plant;
+pub mod profile;
+pub mod rms;
+pub mod scenario;
+pub mod simulation;
+pub mod state;
+pub mod switchgear;
+pub mod transducers;
+
+pub use command::{Command, ControlFrame, ControlMode, DriveRequest, Refusal, Verdict};
+pub use fault::{FaultKind, FaultSpec};
+pub use outputs::Outputs;
+pub use params::{ConfigError, Params};
+pub use scenario::Scenario;
+pub use simulation::{Inputs, Simulation};
+pub use state::SimState;

@@ -1,0 +1,258 @@
+//! Reading a parameter set from TOML, with `section.key=value` overrides, into one-line errors.
+
+use super::Params;
+use std::path::Path;
+
+/// A configuration that cannot be used, with everything needed to fix it on one line.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConfigError {
+    #[error("{file}: cannot read: {reason}")]
+    Unreadable { file: String, reason: String },
+    #[error("{file}: {reason}")]
+    Syntax { file: String, reason: String },
+    #[error("{file}: {field}: {reason}")]
+    Field { file: String, field: String, reason: String },
+    #[error("{file}: {field} = {value} is out of range: allowed {allowed}")]
+    OutOfRange { file: String, field: String, value: String, allowed: String },
+    #[error("--set {arg}: {reason}")]
+    Override { arg: String, reason: String },
+}
+
+/// The top-level sections, in file order; a parameter set has exactly these.
+const SECTIONS: [&str; 13] = [
+    "supply",
+    "motor",
+    "coupling",
+    "shaft",
+    "gearbox",
+    "chain",
+    "material",
+    "resistance",
+    "transducers",
+    "numerics",
+    "protection",
+    "breaker",
+    "sequencer",
+];
+
+/// Loads `path`, applies `overrides` (`section.key=value`, TOML values) and validates the result.
+pub fn load_params(path: &Path, overrides: &[String]) -> Result<Params, ConfigError> {
+    let file = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| ConfigError::Unreadable {
+        file: file.clone(),
+        reason: e.to_string(),
+    })?;
+    let text = String::from_utf8(bytes).map_err(|e| ConfigError::Syntax {
+        file: file.clone(),
+        reason: format!("not UTF-8 text (invalid byte at offset {})", e.utf8_error().valid_up_to()),
+    })?;
+    load_with_overrides(&text, &file, overrides)
+}
+
+/// Parses and validates TOML text; `file` names it in errors.
+pub fn load_params_str(text: &str, file: &str) -> Result<Params, ConfigError> {
+    load_with_overrides(text, file, &[])
+}
+
+fn load_with_overrides(text: &str, file: &str, overrides: &[String]) -> Result<Params, ConfigError> {
+    let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| ConfigError::Syntax {
+        file: file.to_string(),
+        reason: one_line_toml_error(&e, text),
+    })?;
+    if table.is_empty() {
+        return Err(ConfigError::Syntax {
+            file: file.to_string(),
+            reason: "empty file: expected the sections [supply], [motor], … of a parameter set".into(),
+        });
+    }
+    for arg in overrides {
+        apply_override(&mut table, arg)?;
+    }
+    let params = from_table(table, file)?;
+    params.validate(file)?;
+    Ok(params)
+}
+
+/// Deserialises section by section, so that every error names its section.
+fn from_table(mut table: toml::Table, file: &str) -> Result<Params, ConfigError> {
+    if let Some(unknown) = table.keys().find(|k| !SECTIONS.contains(&k.as_str())) {
+        return Err(ConfigError::Field {
+            file: file.to_string(),
+            field: unknown.clone(),
+            reason: format!("unknown section; expected one of {}", SECTIONS.join(", ")),
+        });
+    }
+    for name in SECTIONS {
+        let Some(section) = table.get(name) else {
+            return Err(ConfigError::Field {
+                file: file.to_string(),
+                field: name.to_string(),
+                reason: "missing section".into(),
+            });
+        };
+        if !section.is_table() {
+            return Err(ConfigError::Field {
+                file: file.to_string(),
+                field: name.to_string(),
+                reason: "expected a [section] table".into(),
+            });
+        }
+        // Deserialise the section alone first: its error then carries the section's name.
+        let single: toml::Table = [(name.to_string(), section.clone())].into_iter().collect();
+        if let Err(e) = check_section(name, single) {
+            return Err(ConfigError::Field {
+                file: file.to_string(),
+                field: name.to_string(),
+                reason: e.message().replace('\n', " ").trim().to_string(),
+            });
+        }
+    }
+    let value = toml::Value::Table(std::mem::take(&mut table));
+    value.try_into::<Params>().map_err(|e| ConfigError::Syntax {
+        file: file.to_string(),
+        reason: e.message().replace('\n', " ").trim().to_string(),
+    })
+}
+
+/// Deserialises one section into its own type, to get that section's error.
+fn check_section(name: &str, single: toml::Table) -> Result<(), toml::de::Error> {
+    use super::*;
+    let value = toml::Value::Table(single);
+    fn one<T: serde::de::DeserializeOwned>(v: toml::Value, name: &str) -> Result<(), toml::de::Error> {
+        let toml::Value::Table(mut t) = v else { unreachable!("built as a table") };
+        let inner = t.remove(name).expect("section present");
+        inner.try_into::<T>().map(|_| ())
+    }
+    match name {
+        "supply" => one::<Supply>(value, name),
+        "motor" => one::<Motor>(value, name),
+        "coupling" => one::<Coupling>(value, name),
+        "shaft" => one::<Shaft>(value, name),
+        "gearbox" => one::<Gearbox>(value, name),
+        "chain" => one::<Chain>(value, name),
+        "material" => one::<Material>(value, name),
+        "resistance" => one::<Resistance>(value, name),
+        "transducers" => one::<Transducers>(value, name),
+        "numerics" => one::<Numerics>(value, name),
+        "protection" => one::<Protection>(value, name),
+        "breaker" => one::<Breaker>(value, name),
+        "sequencer" => one::<Sequencer>(value, name),
+        _ => Ok(()),
+    }
+}
+
+/// Applies `section.key=value` to the table; the field must already exist.
+fn apply_override(table: &mut toml::Table, arg: &str) -> Result<(), ConfigError> {
+    let err = |reason: String| ConfigError::Override { arg: arg.to_string(), reason };
+    let (path, raw) = arg
+        .split_once('=')
+        .ok_or_else(|| err("expected section.key=value".into()))?;
+    let (section, key) = path
+        .trim()
+        .split_once('.')
+        .ok_or_else(|| err("expected section.key=value".into()))?;
+    let slot = table
+        .get_mut(section)
+        .and_then(|s| s.as_table_mut())
+        .ok_or_else(|| err(format!("unknown section `{section}`")))?;
+    let old = slot
+        .get(key)
+        .ok_or_else(|| err(format!("unknown field `{key}` in [{section}]")))?;
+    let value = parse_value(raw.trim(), old).map_err(err)?;
+    slot.insert(key.to_string(), value);
+    Ok(())
+}
+
+/// Parses a TOML value; a bare word stands for a string, and an integer for a float field.
+fn parse_value(raw: &str, old: &toml::Value) -> Result<toml::Value, String> {
+    let parsed: Result<toml::Table, _> = format!("v = {raw}").parse();
+    let value = match parsed {
+        Ok(mut t) => t.remove("v").expect("key v"),
+        Err(_) if old.is_str() => toml::Value::String(raw.to_string()),
+        Err(_) => return Err(format!("`{raw}` is not a TOML value")),
+    };
+    Ok(match (&value, old) {
+        (toml::Value::Integer(i), toml::Value::Float(_)) => toml::Value::Float(*i as f64),
+        _ => value,
+    })
+}
+
+/// One line from toml's multi-line error: "line L, column C: message".
+fn one_line_toml_error(e: &toml::de::Error, text: &str) -> String {
+    let msg = e.message().replace('\n', " ").trim().to_string();
+    match e.span() {
+        Some(span) => {
+            let before = &text[..span.start.min(text.len())];
+            let line = before.matches('\n').count() + 1;
+            let col = before.len() - before.rfind('\n').map_or(0, |p| p + 1) + 1;
+            format!("line {line}, column {col}: {msg}")
+        }
+        None => msg,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::DEFAULT_TOML;
+
+    fn load(text: &str, overrides: &[&str]) -> Result<Params, ConfigError> {
+        let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+        load_with_overrides(text, "t.toml", &o)
+    }
+
+    #[test]
+    fn default_loads() {
+        let p = load(DEFAULT_TOML, &[]).unwrap();
+        assert_eq!(p.chain.nodes_per_tendon, 25);
+    }
+
+    #[test]
+    fn unknown_field_names_section_and_field() {
+        let text = DEFAULT_TOML.replace("[shaft]\n", "[shaft]\nbogus_n = 1.0\n");
+        let e = load(&text, &[]).unwrap_err().to_string();
+        assert!(e.contains("t.toml") && e.contains("shaft") && e.contains("bogus_n"), "{e}");
+    }
+
+    #[test]
+    fn missing_field_is_named() {
+        let text = DEFAULT_TOML.replace("stiffness_nm_per_rad = 2100.0\n", "");
+        let e = load(&text, &[]).unwrap_err().to_string();
+        assert!(e.contains("shaft") && e.contains("stiffness_nm_per_rad"), "{e}");
+    }
+
+    #[test]
+    fn wrong_type_is_named() {
+        let text = DEFAULT_TOML.replace("ratio = 13.0", "ratio = \"thirteen\"");
+        let e = load(&text, &[]).unwrap_err().to_string();
+        assert!(e.contains("gearbox"), "{e}");
+    }
+
+    #[test]
+    fn syntax_error_gives_line() {
+        let e = load("[supply\n", &[]).unwrap_err().to_string();
+        assert!(e.contains("line 1"), "{e}");
+        assert!(!e.contains('\n'));
+    }
+
+    #[test]
+    fn empty_file_is_refused() {
+        let e = load("", &[]).unwrap_err().to_string();
+        assert!(e.contains("empty"), "{e}");
+    }
+
+    #[test]
+    fn overrides_apply_and_validate() {
+        let p = load(DEFAULT_TOML, &["chain.nodes_per_tendon=10", "gearbox.ratio=12"]).unwrap();
+        assert_eq!(p.chain.nodes_per_tendon, 10);
+        assert_eq!(p.gearbox.ratio, 12.0);
+        let e = load(DEFAULT_TOML, &["gearbox.ratio=-1"]).unwrap_err().to_string();
+        assert!(e.contains("gearbox.ratio = -1") && e.contains("allowed"), "{e}");
+        let e = load(DEFAULT_TOML, &["gearbox.nope=1"]).unwrap_err().to_string();
+        assert!(e.contains("unknown field `nope`"), "{e}");
+        let e = load(DEFAULT_TOML, &["gearbox.ratio=nan"]).unwrap_err().to_string();
+        assert!(e.contains("gearbox.ratio = NaN"), "{e}");
+        let p = load(DEFAULT_TOML, &["protection.overload_model=definite-time"]).unwrap();
+        assert_eq!(p.protection.overload_model, super::super::OverloadModel::DefiniteTime);
+    }
+}

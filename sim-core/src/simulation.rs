@@ -1,0 +1,591 @@
+//! [`Simulation::step`]: one control tick = latch commands, then fixed RK4 substeps of the plant
+//! with the switchgear evaluated after each, then sampling. No allocation, no clock, no I/O.
+
+use crate::command::{Command, ControlFrame, ControlMode, Refusal, Verdict};
+use crate::fault::FaultKind;
+use crate::outputs::{MAX_COMMANDS_PER_TICK, OperatorCommand, Outputs};
+use crate::params::Params;
+use crate::plant::{AUX_DRIVE, DRIVES, Plant, PlantSignals, STATES_PER_DRIVE, StageInputs, W_M, supply};
+use crate::profile::Ramp;
+use crate::rms::SlidingRms;
+use crate::state::SimState;
+use crate::switchgear::{ProtectionRelay, RunState, Sequencer, Trip, TripKind, run_state::RunInputs};
+use crate::transducers::{CHANNELS, Channel, Transducers};
+
+/// The discrete inputs of one tick.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Inputs<'a> {
+    /// Commands taking effect at this tick, in order.
+    pub commands: &'a [Command],
+}
+
+/// Largest k_z a load command may ask for.
+pub const MAX_LOAD: f64 = 2.0;
+/// Longest load ramp (ns): one hour.
+pub const MAX_RAMP_NS: u64 = 3_600_000_000_000;
+
+/// RK4 work vectors, allocated once.
+#[derive(Debug, Clone)]
+struct Scratch {
+    k: [Vec<f64>; 4],
+    tmp: Vec<f64>,
+    before: Vec<f64>,
+}
+
+/// A running simulation of the conveyor.
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    params: Params,
+    plant: Plant,
+    seed: u64,
+    state: SimState,
+    transducers: Transducers,
+    scratch: Scratch,
+    outputs: Outputs,
+    signals: PlantSignals,
+    h_ns: u64,
+    tick_ns: u64,
+    period_ns: u64,
+    substeps_per_tick: u32,
+    substeps_per_sample: u64,
+    v_ref: f64,
+}
+
+impl Simulation {
+    /// A conveyor at rest at t = 0 (MODEL.md §1). `params` must be validated.
+    pub fn new(params: Params, seed: u64) -> Self {
+        let plant = Plant::new(&params);
+        let n = plant.state_len();
+        let mut x = vec![0.0; n];
+        plant.initial_state(&params, &mut x);
+        let h_ns = params.substep_ns();
+        let window = (1.0e9 / params.supply.frequency_hz / h_ns as f64).round() as usize;
+        let transducers = Transducers::new(&params, seed);
+        let (streams, held) = transducers.save();
+        let relay = ProtectionRelay::new(&params);
+        let state = SimState {
+            tick: 0,
+            x,
+            load: Ramp::constant(0.0),
+            faults: Default::default(),
+            control_mode: ControlMode::Local,
+            control: ControlFrame::default(),
+            operator_command: OperatorCommand::None,
+            sequencer: Sequencer::new(&params),
+            relays: [relay.clone(), relay.clone(), relay],
+            trips: [None; DRIVES],
+            estop: false,
+            breaker_closed: true,
+            undervoltage_s: 0.0,
+            controller_missing: false,
+            rms: (0..3 * DRIVES).map(|_| SlidingRms::new(window)).collect(),
+            conducted: [[false; 2]; DRIVES],
+            run_state: RunState::Stopped,
+            streams,
+            held,
+            numerical_fault: false,
+        };
+        Self::from_state(params, seed, state)
+    }
+
+    /// Continues from a saved state (a snapshot) of the same params and seed.
+    pub fn from_state(params: Params, seed: u64, state: SimState) -> Self {
+        let plant = Plant::new(&params);
+        let n = plant.state_len();
+        let mut transducers = Transducers::new(&params, seed);
+        transducers.restore(&state.streams, &state.held);
+        let h_ns = params.substep_ns();
+        let sample_ns = (1.0e9 / params.transducers.sample_rate_hz).round() as u64;
+        let mut sim = Self {
+            plant,
+            seed,
+            transducers,
+            scratch: Scratch { k: std::array::from_fn(|_| vec![0.0; n]), tmp: vec![0.0; n], before: vec![0.0; n] },
+            outputs: Outputs::default(),
+            signals: PlantSignals::default(),
+            h_ns,
+            tick_ns: params.tick_ns(),
+            period_ns: (1.0e9 / params.supply.frequency_hz).round() as u64,
+            substeps_per_tick: params.substeps_per_tick(),
+            substeps_per_sample: sample_ns / h_ns,
+            v_ref: params.reference_speed_m_s(),
+            state,
+            params,
+        };
+        let st = sim.stage_at(sim.now_ns(), sim.state.conducted);
+        sim.signals = sim.plant.signals(&sim.state.x, &st);
+        sim.fill_outputs();
+        sim
+    }
+
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    pub fn plant(&self) -> &Plant {
+        &self.plant
+    }
+
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// The state, with the transducer streams' positions brought up to date (for snapshots).
+    pub fn state(&mut self) -> &SimState {
+        let (streams, held) = self.transducers.save();
+        self.state.streams = streams;
+        self.state.held = held;
+        &self.state
+    }
+
+    /// The continuous plant state vector.
+    pub fn plant_state(&self) -> &[f64] {
+        &self.state.x
+    }
+
+    /// Ticks stepped so far (the index of the next tick).
+    pub fn tick(&self) -> u64 {
+        self.state.tick
+    }
+
+    /// Sim time now, tick·dt (ns).
+    pub fn now_ns(&self) -> u64 {
+        self.state.tick * self.tick_ns
+    }
+
+    pub fn tick_ns(&self) -> u64 {
+        self.tick_ns
+    }
+
+    /// Outputs of the last tick.
+    pub fn outputs(&self) -> &Outputs {
+        &self.outputs
+    }
+
+    pub fn faults(&self) -> &crate::fault::FaultTable {
+        &self.state.faults
+    }
+
+    /// Stage inputs at absolute time `t_ns` with the given conduction.
+    fn stage_at(&self, t_ns: u64, conducts: [[bool; 2]; DRIVES]) -> StageInputs {
+        let f = &self.state.faults;
+        let mut phase_scale = [[1.0; 3]; DRIVES];
+        if let Some(sag) = f.get(FaultKind::PhaseSag) {
+            let depth = sag.effect(t_ns);
+            for (d, s) in phase_scale.iter_mut().enumerate() {
+                if sag.acts_on_drive(d) {
+                    s[0] = 1.0 - depth;
+                }
+            }
+        }
+        StageInputs {
+            supply_angle_rad: supply::angle(t_ns, self.period_ns, self.params.supply.phase_angle_rad),
+            line_voltage_v: self.bus_voltage(t_ns),
+            phase_scale,
+            conducts,
+            k_z: self.state.load.value(t_ns),
+            friction_lower: self.params.resistance.friction_a + f.effect(FaultKind::LowerGutterDust, t_ns),
+            material_kg_per_m: self.params.material.mass_kg_per_m + f.effect(FaultKind::MaterialOverload, t_ns),
+        }
+    }
+
+    /// Line-to-line RMS voltage of the supply bus after U1 (V).
+    fn bus_voltage(&self, t_ns: u64) -> f64 {
+        (self.params.supply.line_voltage_v - self.state.faults.effect(FaultKind::SupplyDrop, t_ns)).max(0.0)
+    }
+
+    /// Whether drive `d` is asked to conduct (sequencer in local, controller in remote).
+    fn requested(&self, d: usize, now_ns: u64) -> (bool, bool) {
+        match self.state.control_mode {
+            ControlMode::Local => {
+                let on = self.state.sequencer.requests(d, now_ns);
+                (on, on)
+            }
+            ControlMode::Remote => {
+                let r = self.state.control.drives[d];
+                (r.control_voltage_on, r.contactor_closed)
+            }
+        }
+    }
+
+    /// Whether each drive's main contactor conducts, and per axis with phase loss.
+    fn conduction(&self, now_ns: u64) -> ([bool; DRIVES], [[bool; 2]; DRIVES]) {
+        let s = &self.state;
+        let loss = s.faults.get(FaultKind::PhaseLoss).filter(|f| f.activation.is_active(now_ns));
+        let mut drive = [false; DRIVES];
+        let mut axes = [[false; 2]; DRIVES];
+        for d in 0..DRIVES {
+            let (u_s, k) = self.requested(d, now_ns);
+            drive[d] = u_s && k && s.trips[d].is_none() && s.breaker_closed && !s.estop;
+            let alpha_open = loss.is_some_and(|f| f.acts_on_drive(d));
+            axes[d] = [drive[d] && !alpha_open, drive[d]];
+        }
+        (drive, axes)
+    }
+
+    /// Steps one control tick: latch `inputs.commands`, integrate, evaluate the switchgear, sample.
+    pub fn step(&mut self, inputs: &Inputs<'_>) -> &Outputs {
+        self.outputs.verdict_count = 0;
+        for (i, cmd) in inputs.commands.iter().enumerate() {
+            let v = if i < MAX_COMMANDS_PER_TICK { self.apply(cmd) } else { Verdict::Rejected(Refusal::TooManyCommands) };
+            if i < MAX_COMMANDS_PER_TICK {
+                self.outputs.verdicts[i] = v;
+                self.outputs.verdict_count = i + 1;
+            }
+        }
+        let t0 = self.now_ns();
+        for s in 0..u64::from(self.substeps_per_tick) {
+            self.substep(t0 + s * self.h_ns);
+        }
+        self.state.tick += 1;
+        self.update_run_state();
+        self.fill_outputs();
+        &self.outputs
+    }
+
+    /// One RK4 substep from `t_ns`, then protections and sampling at its end.
+    fn substep(&mut self, t_ns: u64) {
+        let (drive_on, axes) = self.conduction(t_ns);
+        // An axis that has just stopped conducting: i_s = 0, so ψ_s follows the rotor (MODEL.md §3).
+        for d in 0..DRIVES {
+            for axis in 0..2 {
+                if self.state.conducted[d][axis] && !axes[d][axis] {
+                    let o = d * STATES_PER_DRIVE + axis * 3;
+                    let x = &mut self.state.x;
+                    x[o] = self.plant.motor.open_stator_flux(x[o + 1], x[o + 2]);
+                }
+            }
+        }
+        self.state.conducted = axes;
+        let h = self.h_ns as f64 * 1.0e-9;
+        let s1 = self.stage_at(t_ns, axes);
+        let s2 = self.stage_at(t_ns + self.h_ns / 2, axes);
+        let s3 = self.stage_at(t_ns + self.h_ns, axes);
+        self.scratch.before.copy_from_slice(&self.state.x);
+        rk4(&self.plant, &mut self.state.x, &mut self.scratch, h, [&s1, &s2, &s3]);
+        if !self.state.x.iter().all(|v| v.is_finite()) {
+            // Quarantine: keep the last finite state and report it, never a NaN downstream.
+            self.state.x.copy_from_slice(&self.scratch.before);
+            self.state.numerical_fault = true;
+        }
+        let t_end = t_ns + self.h_ns;
+        self.signals = self.plant.signals(&self.state.x, &s3);
+        self.protect(h, drive_on, &s3);
+        let substep_index = t_end / self.h_ns;
+        if substep_index % self.substeps_per_sample == 0 {
+            let truth = self.truth();
+            let f = &self.state.faults;
+            let mut sigma = [1.0; CHANNELS];
+            sigma[Channel::Mgp as usize] = f.effect(FaultKind::MgpTransducer, t_end);
+            sigma[Channel::Mgn as usize] = f.effect(FaultKind::MgnTransducer, t_end);
+            sigma[Channel::Vn as usize] = f.effect(FaultKind::VnTransducer, t_end);
+            self.transducers.sample(&truth, &sigma);
+        }
+    }
+
+    /// RMS windows, protection relays and the breaker after a substep.
+    fn protect(&mut self, h: f64, drive_on: [bool; DRIVES], stage: &StageInputs) {
+        let tick = self.state.tick;
+        for d in 0..DRIVES {
+            let m = &self.signals.motor[d];
+            let ia = m.stator_alpha_a;
+            let ib = -0.5 * ia + 0.866_025_403_784_438_6 * m.stator_beta_a;
+            let raw = [ia, ib, -ia - ib];
+            let mut rms = [0.0; 3];
+            for (p, r) in rms.iter_mut().enumerate() {
+                let w = &mut self.state.rms[3 * d + p];
+                w.push(raw[p]);
+                *r = w.rms();
+            }
+            if let Some((kind, value)) = self.state.relays[d].update(h, rms, raw, drive_on[d]) {
+                self.latch_trip(d, kind, value, tick);
+            }
+        }
+        let u = stage.line_voltage_v;
+        if u < self.params.breaker.undervoltage_ratio * self.params.supply.line_voltage_v {
+            self.state.undervoltage_s += h;
+            if self.state.breaker_closed && self.state.undervoltage_s >= self.params.breaker.undervoltage_delay_s - 0.5 * h {
+                self.state.breaker_closed = false;
+                for d in 0..DRIVES {
+                    self.latch_trip(d, TripKind::Undervoltage, u, tick);
+                }
+            }
+        } else {
+            self.state.undervoltage_s = 0.0;
+        }
+    }
+
+    /// Latches a trip on drive `d` unless one is latched already (the first cause stands).
+    fn latch_trip(&mut self, d: usize, kind: TripKind, value: f64, tick: u64) {
+        if self.state.trips[d].is_none() {
+            self.state.trips[d] = Some(Trip { drive: d as u8, kind, value, tick });
+        }
+        // A tripped drive must be closed again deliberately by the controller after reset.
+        self.state.control.drives[d] = Default::default();
+    }
+
+    /// The true values the transducers see, in channel order.
+    fn truth(&self) -> [f64; CHANNELS] {
+        let s = &self.signals;
+        let head = Plant::chain_offset() + self.plant.chain.head_node();
+        let i = |d: usize| (0..3).map(|p| self.state.rms[3 * d + p].rms()).fold(0.0, f64::max);
+        [
+            s.sprocket_torque_nm[0] + s.sprocket_torque_nm[1],
+            s.sprocket_torque_nm[AUX_DRIVE],
+            self.state.x[head],
+            i(0),
+            i(1),
+            i(2),
+        ]
+    }
+
+    fn update_run_state(&mut self) {
+        let now = self.now_ns();
+        let (drive_on, _) = self.conduction(now);
+        let mut commanded_on = false;
+        let mut conduct = true;
+        for (d, on) in drive_on.iter().enumerate() {
+            let (u_s, k) = self.requested(d, now);
+            if u_s && k {
+                commanded_on = true;
+                conduct &= on;
+            }
+        }
+        let head = Plant::chain_offset() + self.plant.chain.head_node();
+        let inputs = RunInputs {
+            estop: self.state.estop,
+            tripped: self.state.trips.iter().any(Option::is_some) || !self.state.breaker_closed,
+            commanded_on,
+            commanded_conduct: conduct,
+            v_n_m_s: self.state.x[head],
+            v_ref_m_s: self.v_ref,
+        };
+        self.state.run_state = self.state.run_state.next(&inputs);
+    }
+
+    fn fill_outputs(&mut self) {
+        let now = self.now_ns();
+        let (drive_on, _) = self.conduction(now);
+        let truth = self.truth();
+        let o = &mut self.outputs;
+        let st = &self.state;
+        o.tick = st.tick.saturating_sub(1);
+        o.t_ns = now;
+        o.k_z = st.load.value(now);
+        o.v_n_m_s = truth[Channel::Vn as usize];
+        o.m_gn_nm = truth[Channel::Mgn as usize];
+        o.m_gp_nm = truth[Channel::Mgp as usize];
+        for d in 0..DRIVES {
+            o.motor_torque_nm[d] = self.signals.motor[d].torque_nm;
+            o.current_a[d] = truth[Channel::I0 as usize + d];
+            o.motor_speed_rad_s[d] = st.x[d * STATES_PER_DRIVE + W_M];
+            o.thermal_fraction[d] = st.relays[d].thermal_fraction();
+            o.control_voltage_on[d] = match st.control_mode {
+                ControlMode::Local => st.sequencer.requests(d, now),
+                ControlMode::Remote => st.control.drives[d].control_voltage_on,
+            } && !st.estop;
+        }
+        let chain = &st.x[Plant::chain_offset()..];
+        let (mut fmax, mut fmin) = (f64::NEG_INFINITY, f64::INFINITY);
+        for j in 0..self.plant.chain.nodes() {
+            let f = self.plant.chain.spring_force(chain, j);
+            fmax = fmax.max(f);
+            fmin = fmin.min(f);
+        }
+        o.spring_force_max_n = fmax;
+        o.spring_force_min_n = fmin;
+        o.measured = *self.transducers.held();
+        o.truth = truth;
+        o.fault_mask = st.faults.active_mask(now);
+        o.run_state = st.run_state;
+        o.control_mode = st.control_mode;
+        o.contactor_closed = drive_on;
+        o.trips = st.trips;
+        o.estop_latched = st.estop;
+        o.breaker_closed = st.breaker_closed;
+        o.operator_command = st.operator_command;
+        o.controller_request = st.control.operator_request;
+        o.numerical_fault = st.numerical_fault;
+    }
+
+    /// Applies one command at the current tick boundary.
+    fn apply(&mut self, cmd: &Command) -> Verdict {
+        match self.try_apply(cmd) {
+            Ok(()) => Verdict::Accepted,
+            Err(r) => Verdict::Rejected(r),
+        }
+    }
+
+    fn latched_refusal(&self) -> Option<Refusal> {
+        if self.state.estop {
+            return Some(Refusal::EStopLatched);
+        }
+        if let Some(t) = self.state.trips.iter().flatten().next() {
+            return Some(Refusal::TripLatched { drive: t.drive });
+        }
+        None
+    }
+
+    fn try_apply(&mut self, cmd: &Command) -> Result<(), Refusal> {
+        let now = self.now_ns();
+        match *cmd {
+            Command::Start { order } => {
+                if let Some(r) = self.latched_refusal() {
+                    return Err(r);
+                }
+                match self.state.control_mode {
+                    ControlMode::Local => {
+                        if !self.state.sequencer.on {
+                            self.state.sequencer.start(now, order);
+                        }
+                    }
+                    ControlMode::Remote => self.state.operator_command = OperatorCommand::Start,
+                }
+            }
+            Command::Stop => match self.state.control_mode {
+                ControlMode::Local => self.state.sequencer.stop(),
+                ControlMode::Remote => self.state.operator_command = OperatorCommand::Stop,
+            },
+            Command::EStop => {
+                // Like a hard-wired safety chain: everything opens on this very tick.
+                self.state.estop = true;
+                self.state.breaker_closed = false;
+                self.state.sequencer.stop();
+                self.state.operator_command = OperatorCommand::None;
+                let tick = self.state.tick;
+                for d in 0..DRIVES {
+                    self.latch_trip(d, TripKind::EStop, 0.0, tick);
+                }
+            }
+            Command::Reset => self.reset(now)?,
+            Command::SetLoad { target, ramp_ns } => {
+                if !target.is_finite() || !(0.0..=MAX_LOAD).contains(&target) || ramp_ns > MAX_RAMP_NS {
+                    return Err(Refusal::InvalidValue);
+                }
+                self.state.load = self.state.load.retarget(now, target, ramp_ns);
+            }
+            Command::InjectFault(spec) => {
+                spec.validate().map_err(|_| Refusal::InvalidValue)?;
+                self.state.faults.insert(spec);
+            }
+            Command::ClearFault(kind) => self.state.faults.clear(kind),
+            Command::SetControlMode(mode) => self.set_mode(mode, now),
+            Command::Control(frame) => {
+                if self.state.control_mode != ControlMode::Remote {
+                    return Err(Refusal::NotRemoteControl);
+                }
+                self.state.control = frame;
+                if frame.drives.iter().any(|d| d.contactor_closed) {
+                    self.state.operator_command = OperatorCommand::None;
+                }
+            }
+            Command::WatchdogExpired => {
+                self.state.controller_missing = true;
+                let tick = self.state.tick;
+                for d in 0..DRIVES {
+                    self.latch_trip(d, TripKind::Watchdog, 0.0, tick);
+                }
+            }
+            Command::ControllerAlive => self.state.controller_missing = false,
+        }
+        Ok(())
+    }
+
+    fn set_mode(&mut self, mode: ControlMode, now: u64) {
+        if mode == self.state.control_mode {
+            return;
+        }
+        // Bumpless transfer: the new authority starts from what the old one was asking for.
+        match mode {
+            ControlMode::Remote => {
+                for d in 0..DRIVES {
+                    let on = self.state.sequencer.requests(d, now);
+                    self.state.control.drives[d] =
+                        crate::command::DriveRequest { control_voltage_on: on, contactor_closed: on };
+                }
+            }
+            ControlMode::Local => {
+                let any = self.state.control.drives.iter().any(|r| r.contactor_closed && r.control_voltage_on);
+                if any {
+                    self.state.sequencer.start(0, Some(crate::params::StartOrder::AllAtOnce));
+                } else {
+                    self.state.sequencer.stop();
+                }
+                self.state.control = ControlFrame::default();
+            }
+        }
+        self.state.operator_command = OperatorCommand::None;
+        self.state.control_mode = mode;
+    }
+
+    /// Clears the latches if no cause persists (MODEL.md §10); refuses naming the first that does.
+    fn reset(&mut self, now: u64) -> Result<(), Refusal> {
+        let p = &self.params;
+        let low = p.breaker.undervoltage_ratio * p.supply.line_voltage_v;
+        for (d, trip) in self.state.trips.iter().enumerate() {
+            let Some(t) = trip else { continue };
+            let relay = &self.state.relays[d];
+            match t.kind {
+                TripKind::Overload if relay.thermal_fraction() > p.protection.thermal_reset_fraction => {
+                    return Err(Refusal::ThermalStillHot { drive: d as u8, percent_of_trip: 100.0 * relay.thermal_fraction() });
+                }
+                TripKind::Asymmetry => {
+                    let on = [FaultKind::PhaseLoss, FaultKind::PhaseSag].iter().any(|k| {
+                        self.state.faults.get(*k).is_some_and(|f| f.activation.is_active(now) && f.acts_on_drive(d))
+                    });
+                    if on {
+                        return Err(Refusal::PhaseFaultStillOn { drive: d as u8 });
+                    }
+                }
+                TripKind::Undervoltage if self.bus_voltage(now) < low => {
+                    return Err(Refusal::UndervoltageStillPresent { volts: self.bus_voltage(now) });
+                }
+                TripKind::Watchdog if self.state.controller_missing => return Err(Refusal::ControllerStillMissing),
+                _ => {}
+            }
+        }
+        let s = &mut self.state;
+        s.trips = [None; DRIVES];
+        s.estop = false;
+        s.breaker_closed = true;
+        s.undervoltage_s = 0.0;
+        s.sequencer.stop();
+        s.control = ControlFrame { operator_request: s.control.operator_request, ..Default::default() };
+        for r in &mut s.relays {
+            r.overcurrent_s = 0.0;
+            r.asymmetric_s = 0.0;
+        }
+        if matches!(s.run_state, RunState::EStop | RunState::Tripped) {
+            s.run_state = RunState::Stopped;
+        }
+        Ok(())
+    }
+
+    /// Total motion resistance Σ W_j now (N), for the hand check of MODEL.md §13.
+    pub fn total_resistance_n(&self) -> f64 {
+        let st = self.stage_at(self.now_ns(), self.state.conducted);
+        self.plant.chain.total_resistance(&self.state.x[Plant::chain_offset()..], &st)
+    }
+}
+
+/// Classical RK4 over the three distinct stage times [t, t + h/2, t + h].
+fn rk4(plant: &Plant, x: &mut [f64], s: &mut Scratch, h: f64, st: [&StageInputs; 3]) {
+    let [k1, k2, k3, k4] = &mut s.k;
+    let tmp = &mut s.tmp;
+    plant.derivatives(x, k1, st[0]);
+    for i in 0..x.len() {
+        tmp[i] = x[i] + 0.5 * h * k1[i];
+    }
+    plant.derivatives(tmp, k2, st[1]);
+    for i in 0..x.len() {
+        tmp[i] = x[i] + 0.5 * h * k2[i];
+    }
+    plant.derivatives(tmp, k3, st[1]);
+    for i in 0..x.len() {
+        tmp[i] = x[i] + h * k3[i];
+    }
+    plant.derivatives(tmp, k4, st[2]);
+    for i in 0..x.len() {
+        x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    }
+}

@@ -1,0 +1,11 @@
+//! Switchgear and PLC logic (MODEL.md §10, DESIGN.md "Control authority"): per-drive control
+//! voltage, main contactor and protection relay, the mine breaker, the local start/stop
+//! sequencer and the run-state machine. Pure and deterministic like the plant.
+
+mod protection;
+pub mod run_state;
+mod sequencer;
+
+pub use protection::{ProtectionRelay, Trip, TripKind};
+pub use run_state::RunState;
+pub use sequencer::Sequencer;
