@@ -1,1 +1,48 @@
-fn main() {}
+//! `scraper-sim`: the simulator binary (batch datasets, figures, the motor data sheet, benchmarks).
+//!
+//! Exit codes: 0 success, 2 bad input or refused, 3 no simulator on that instance.
+
+mod commands;
+mod common;
+mod dataset;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+#[derive(Debug, Parser)]
+#[command(name = "scraper-sim", version, about = "Real-time simulator of a longwall scraper conveyor")]
+struct Cli {
+    #[command(flatten)]
+    common: common::CommonArgs,
+    #[command(subcommand)]
+    command: Cmd,
+}
+
+#[derive(Debug, Subcommand)]
+enum Cmd {
+    /// Run the scenario × fault matrix offline, in parallel, into CSV files and a manifest.
+    Batch(commands::batch::BatchArgs),
+    /// Draw the paper's figures (M_gp, M_gn, v_n over time, healthy and faulty overlaid).
+    Plot(commands::plot::PlotArgs),
+    /// Print the motor's steady-state data sheet from its equivalent circuit beside Table 3.
+    Motor(commands::motor::MotorArgs),
+    /// Measure model step cost, real-time factor and batch throughput.
+    Bench(commands::bench::BenchArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Cmd::Batch(a) => commands::batch::run(&cli.common, a),
+        Cmd::Plot(a) => commands::plot::run(&cli.common, a),
+        Cmd::Motor(a) => commands::motor::run(&cli.common, a),
+        Cmd::Bench(a) => commands::bench::run(&cli.common, a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {}", common::one_line(&e));
+            ExitCode::from(common::exit_code(&e))
+        }
+    }
+}

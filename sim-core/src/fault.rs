@@ -286,3 +286,39 @@ mod tests {
         assert!(bad.validate().is_err());
     }
 }
+
+/// Parses a command-line fault: `U0` (none), `U2`, `U2@12.5s` (onset), `U2+U6` (several).
+pub fn parse_fault_arg(s: &str) -> Result<Vec<FaultSpec>, String> {
+    let mut out = Vec::new();
+    for part in s.split('+') {
+        let (id, at) = match part.split_once('@') {
+            Some((id, at)) => (id, Some(at)),
+            None => (part, None),
+        };
+        if id.trim().eq_ignore_ascii_case("U0") {
+            continue;
+        }
+        let kind: FaultKind = id.trim().parse()?;
+        let onset_ns = match at {
+            Some(t) => crate::grammar::parse_duration_ns(t)?,
+            None => 0,
+        };
+        out.push(FaultSpec::new(kind, onset_ns));
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod parse_tests {
+    use super::*;
+
+    #[test]
+    fn fault_args() {
+        assert!(parse_fault_arg("U0").unwrap().is_empty());
+        let f = parse_fault_arg("U2@12.5s").unwrap();
+        assert_eq!(f[0].kind, FaultKind::LowerGutterDust);
+        assert_eq!(f[0].activation.onset_ns, 12_500_000_000);
+        assert_eq!(parse_fault_arg("U2+U6").unwrap().len(), 2);
+        assert!(parse_fault_arg("U2@soon").is_err());
+    }
+}

@@ -11,6 +11,7 @@
 pub mod command;
 pub mod equivalent_circuit;
 pub mod fault;
+pub mod grammar;
 pub mod outputs;
 pub mod params;
 pub mod plant;

@@ -14,8 +14,10 @@ pub struct ChainModel {
     chain_mass: f64,
     /// J_g/r² at the sprocket nodes (kg).
     sprocket_mass: f64,
-    /// Material weight w_j per node (m): l on the upper tendon, l/2 at the sprockets, 0 below.
-    material_weight: Vec<f64>,
+    /// Class of each node: 0 upper, 1 lower, 2 sprocket.
+    class: Vec<u8>,
+    /// Material weight of an upper node, l (m).
+    upper_weight: f64,
     friction_a: f64,
     b: f64,
     c: f64,
@@ -26,6 +28,31 @@ pub struct ChainModel {
     sin_slope: f64,
     mass_coefficient: f64,
 }
+
+/// Masses and forces shared by all nodes of a class (upper, lower, sprocket).
+#[derive(Debug, Clone, Copy, Default)]
+struct ClassConstants {
+    inv_mass: [f64; 3],
+    g_mf_cos: [f64; 3],
+    friction: [f64; 3],
+    slope_force: [f64; 3],
+}
+
+/// tanh, exact in f64 beyond |x| = 20 where it rounds to ±1 (skips libm's slow path).
+#[inline]
+fn fast_tanh(x: f64) -> f64 {
+    if x > 20.0 {
+        1.0
+    } else if x < -20.0 {
+        -1.0
+    } else {
+        libm::tanh(x)
+    }
+}
+
+const UPPER: usize = 0;
+const LOWER: usize = 1;
+const SPROCKET: usize = 2;
 
 /// Which tendon a node is on, for its friction coefficient and slope sign.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -41,21 +68,22 @@ impl ChainModel {
         let l = p.chain.length_m / n as f64;
         let m_c = p.chain_mass_per_m();
         let stiffness = p.chain.axial_stiffness_n / l;
-        let material_weight = (0..2 * n)
+        let class = (0..2 * n)
             .map(|j| match Self::place_of(n, j) {
-                Place::Sprocket => l / 2.0,
-                Place::Upper => l,
-                Place::Lower => 0.0,
+                Place::Upper => 0,
+                Place::Lower => 1,
+                Place::Sprocket => 2,
             })
             .collect();
         let r = p.gearbox.sprocket_radius_m;
         Self {
+            class,
+            upper_weight: l,
             n,
             stiffness,
             damping: p.chain.damping_ratio * (stiffness * m_c * l).sqrt(),
             chain_mass: m_c * l,
             sprocket_mass: p.gearbox.sprocket_inertia_kg_m2 / (r * r),
-            material_weight,
             friction_a: p.resistance.friction_a,
             b: p.resistance.friction_b_s_per_m,
             c: p.resistance.friction_c_s2_per_m2,
@@ -100,17 +128,38 @@ impl ChainModel {
         f[j] + self.damping * (v[(j + 1) % m] - v[j])
     }
 
-    /// Motion resistance W_j of node j at speed q with material mass `m_mat` (eq. 39).
-    fn resistance(&self, j: usize, q: f64, m_mat: f64, friction_lower: f64) -> f64 {
-        let (a, slope_sign) = match Self::place_of(self.n, j) {
-            Place::Upper => (self.friction_a, 1.0),
-            Place::Lower => (friction_lower, -1.0),
-            Place::Sprocket => (0.5 * (self.friction_a + friction_lower), 0.0),
-        };
+    /// Motion resistance W_j of node j at speed q (eq. 39).
+    fn node_resistance(&self, cc: &ClassConstants, j: usize, q: f64) -> f64 {
+        self.class_resistance(cc, self.class[j] as usize, q)
+    }
+
+    /// Motion resistance of a node of class `c` at speed q.
+    #[inline(always)]
+    fn class_resistance(&self, cc: &ClassConstants, c: usize, q: f64) -> f64 {
         let aq = q.abs();
-        let poly = a + aq * (self.b + aq * (self.c + aq * self.d));
-        let m_f = self.chain_mass + m_mat;
-        self.gravity * m_f * (poly * libm::tanh(q * self.inv_v_eps) * self.cos_slope + slope_sign * self.sin_slope)
+        let poly = cc.friction[c] + aq * (self.b + aq * (self.c + aq * self.d));
+        cc.g_mf_cos[c] * poly * fast_tanh(q * self.inv_v_eps) + cc.slope_force[c]
+    }
+
+    /// Per-class constants at this stage's loading: the node classes share their masses, so
+    /// the hot loop needs no division per node.
+    fn class_constants(&self, s: &StageInputs) -> ClassConstants {
+        let material = s.k_z * self.mass_coefficient * s.material_kg_per_m;
+        let mut c = ClassConstants::default();
+        for (k, place) in [Place::Upper, Place::Lower, Place::Sprocket].into_iter().enumerate() {
+            let (weight, a, slope_sign) = match place {
+                Place::Upper => (self.upper_weight, self.friction_a, 1.0),
+                Place::Lower => (0.0, s.friction_lower, -1.0),
+                Place::Sprocket => (0.5 * self.upper_weight, 0.5 * (self.friction_a + s.friction_lower), 0.0),
+            };
+            let m_f = self.chain_mass + material * weight;
+            let inertia = m_f + if place == Place::Sprocket { self.sprocket_mass } else { 0.0 };
+            c.inv_mass[k] = 1.0 / inertia;
+            c.g_mf_cos[k] = self.gravity * m_f * self.cos_slope;
+            c.friction[k] = a;
+            c.slope_force[k] = self.gravity * m_f * slope_sign * self.sin_slope;
+        }
+        c
     }
 
     /// Chain derivatives: `chain` = [v_0..v_2N−1, F_0..F_2N−1].
@@ -118,39 +167,33 @@ impl ChainModel {
         let m = self.nodes();
         let (v, f) = chain.split_at(m);
         let (dv, df) = d.split_at_mut(m);
-        let material = s.k_z * self.mass_coefficient * s.material_kg_per_m;
-        let head = self.n;
-        for j in 0..m {
+        let cc = self.class_constants(s);
+        let (k, cd) = (self.stiffness, self.damping);
+        // Tension of the spring behind node 0 (spring 2N−1, from the last node to node 0).
+        let mut behind = f[m - 1] + cd * (v[0] - v[m - 1]);
+        let mut node = |j: usize, class: usize, push: f64| {
             let next = if j + 1 == m { 0 } else { j + 1 };
             let rel = v[next] - v[j];
-            df[j] = self.stiffness * rel;
+            df[j] = k * rel;
+            let ahead = f[j] + cd * rel;
+            let w = self.class_resistance(&cc, class, v[j]);
+            dv[j] = (ahead - behind + push - w) * cc.inv_mass[class];
+            behind = ahead;
+        };
+        // The four runs of the loop, so that each node's class is known without a lookup.
+        node(0, SPROCKET, drive_force[AUX_DRIVE]);
+        for j in 1..self.n {
+            node(j, UPPER, 0.0);
         }
-        for j in 0..m {
-            let prev = if j == 0 { m - 1 } else { j - 1 };
-            let next = if j + 1 == m { 0 } else { j + 1 };
-            let ahead = f[j] + self.damping * (v[next] - v[j]);
-            let behind = f[prev] + self.damping * (v[j] - v[prev]);
-            let m_mat = material * self.material_weight[j];
-            let mut push = 0.0;
-            let mut inertia = self.chain_mass + m_mat;
-            if j == head {
-                push = drive_force[0] + drive_force[1];
-                inertia += self.sprocket_mass;
-            } else if j == 0 {
-                push = drive_force[AUX_DRIVE];
-                inertia += self.sprocket_mass;
-            }
-            let w = self.resistance(j, v[j], m_mat, s.friction_lower);
-            dv[j] = (ahead - behind + push - w) / inertia;
+        node(self.n, SPROCKET, drive_force[0] + drive_force[1]);
+        for j in self.n + 1..m {
+            node(j, LOWER, 0.0);
         }
     }
 
     /// Total motion resistance Σ W_j of a state (N), for the hand force balance of MODEL.md §13.
     pub fn total_resistance(&self, chain: &[f64], s: &StageInputs) -> f64 {
-        let m = self.nodes();
-        let material = s.k_z * self.mass_coefficient * s.material_kg_per_m;
-        (0..m)
-            .map(|j| self.resistance(j, chain[j], material * self.material_weight[j], s.friction_lower))
-            .sum()
+        let cc = self.class_constants(s);
+        (0..self.nodes()).map(|j| self.node_resistance(&cc, j, chain[j])).sum()
     }
 }

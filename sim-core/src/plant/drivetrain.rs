@@ -19,6 +19,9 @@ pub struct DrivetrainModel {
     ratio: f64,
     radius: f64,
     ln_efficiency: f64,
+    /// η_p^1 and η_p^−1, as exp(±ln η_p) gives them (the same bits as the general path).
+    efficiency: f64,
+    inverse_efficiency: f64,
     efficiency_torque: f64,
 }
 
@@ -48,6 +51,8 @@ impl DrivetrainModel {
             ratio: p.gearbox.ratio,
             radius: p.gearbox.sprocket_radius_m,
             ln_efficiency: libm::log(p.gearbox.efficiency),
+            efficiency: libm::exp(libm::log(p.gearbox.efficiency)),
+            inverse_efficiency: libm::exp(-libm::log(p.gearbox.efficiency)),
             efficiency_torque: p.gearbox.efficiency_smoothing_torque_nm,
         }
     }
@@ -71,7 +76,15 @@ impl DrivetrainModel {
 
     /// η = η_p^tanh(M_sh/M_ε): η_p motoring, 1/η_p back-driven, smooth in between.
     fn efficiency(&self, m_sh: f64) -> f64 {
-        libm::exp(libm::tanh(m_sh / self.efficiency_torque) * self.ln_efficiency)
+        // Beyond |x| = 20, tanh is exactly ±1 in f64: skip the transcendental calls.
+        let x = m_sh / self.efficiency_torque;
+        if x > 20.0 {
+            self.efficiency
+        } else if x < -20.0 {
+            self.inverse_efficiency
+        } else {
+            libm::exp(libm::tanh(x) * self.ln_efficiency)
+        }
     }
 
     /// Torque at the sprocket, i·η·M_sh (N·m).

@@ -1,0 +1,6 @@
+//! One module per subcommand.
+
+pub mod batch;
+pub mod bench;
+pub mod motor;
+pub mod plot;

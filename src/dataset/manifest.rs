@@ -1,0 +1,66 @@
+//! `manifest.json`: tool version, the parameter set and its hash, and one entry per file.
+
+use serde::Serialize;
+use sha2::{Digest, Sha256};
+use sim_core::Params;
+
+#[derive(Debug, Serialize)]
+pub struct Manifest {
+    pub tool: &'static str,
+    pub tool_version: &'static str,
+    /// sha256 of the parameter set's canonical JSON.
+    pub params_sha256: String,
+    pub params: Params,
+    pub noise: bool,
+    pub duration_s: f64,
+    /// Every Nth 1 ms tick was kept.
+    pub every: u64,
+    pub columns: Vec<&'static str>,
+    pub runs: Vec<RunEntry>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct RunEntry {
+    pub file: String,
+    pub scenario: &'static str,
+    pub fault: String,
+    pub faults: Vec<FaultEntry>,
+    pub seed: u64,
+    pub rows: u64,
+    pub sha256: String,
+}
+
+#[derive(Debug, Serialize)]
+pub struct FaultEntry {
+    pub id: &'static str,
+    pub onset_s: f64,
+    /// `null` = lasts to the end.
+    pub end_s: Option<f64>,
+    pub ramp_s: f64,
+    pub magnitude: f64,
+    pub unit: &'static str,
+}
+
+impl FaultEntry {
+    pub fn of(f: &sim_core::FaultSpec) -> Self {
+        let a = f.activation;
+        Self {
+            id: f.kind.id(),
+            onset_s: a.onset_ns as f64 * 1.0e-9,
+            end_s: (a.end_ns != u64::MAX).then(|| a.end_ns as f64 * 1.0e-9),
+            ramp_s: a.ramp_ns as f64 * 1.0e-9,
+            magnitude: f.magnitude,
+            unit: f.kind.info().magnitude_unit,
+        }
+    }
+}
+
+/// sha256 of the params as canonical JSON (struct field order is fixed).
+pub fn params_hash(p: &Params) -> String {
+    let json = serde_json::to_vec(p).expect("params serialise");
+    hex(&Sha256::digest(&json))
+}
+
+pub fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}

@@ -1,0 +1,49 @@
+//! One offline run: a scenario's timeline and a set of faults, stepped for a duration.
+
+use sim_core::scenario::TimedCommand;
+use sim_core::{Command, FaultSpec, Inputs, Outputs, Params, Scenario, Simulation};
+
+/// What one dataset file holds.
+#[derive(Debug, Clone)]
+pub struct RunSpec {
+    pub scenario: Scenario,
+    pub faults: Vec<FaultSpec>,
+    pub seed: u64,
+    pub ticks: u64,
+}
+
+impl RunSpec {
+    /// The file name `S4_U2_seed1.csv`.
+    pub fn file_name(&self) -> String {
+        format!("{}_{}_seed{}.csv", self.scenario.id, self.fault_label(), self.seed)
+    }
+
+    /// `U0`, `U2` or `U2+U6`.
+    pub fn fault_label(&self) -> String {
+        let mask = self.faults.iter().fold(0u16, |m, f| m | (1 << f.kind.index()));
+        sim_core::fault::label(mask)
+    }
+}
+
+/// Steps the run and hands every tick's outputs to `each`. Commands are the scenario's timeline
+/// plus fault injections at tick 0 (each fault carries its own onset).
+pub fn simulate(params: &Params, spec: &RunSpec, mut each: impl FnMut(&Outputs) -> std::io::Result<()>) -> std::io::Result<()> {
+    let mut sim = Simulation::new(params.clone(), spec.seed);
+    let mut timeline: Vec<TimedCommand> = spec.scenario.timeline(sim.tick_ns());
+    for f in &spec.faults {
+        timeline.push(TimedCommand { tick: 0, command: Command::InjectFault(*f) });
+    }
+    timeline.sort_by_key(|c| c.tick);
+    let mut next = 0;
+    let mut batch: Vec<Command> = Vec::with_capacity(timeline.len());
+    for k in 0..spec.ticks {
+        batch.clear();
+        while next < timeline.len() && timeline[next].tick == k {
+            batch.push(timeline[next].command);
+            next += 1;
+        }
+        let o = sim.step(&Inputs { commands: &batch });
+        each(o)?;
+    }
+    Ok(())
+}
