@@ -26,6 +26,8 @@ enum Cmd {
     Plot(commands::plot::PlotArgs),
     /// Print the motor's steady-state data sheet from its equivalent circuit beside Table 3.
     Motor(commands::motor::MotorArgs),
+    /// Run the real-time node on the iceoryx2 bus.
+    Run(commands::run::RunArgs),
     /// Measure model step cost, real-time factor and batch throughput.
     Bench(commands::bench::BenchArgs),
 }
@@ -36,6 +38,7 @@ fn main() -> ExitCode {
         Cmd::Batch(a) => commands::batch::run(&cli.common, a),
         Cmd::Plot(a) => commands::plot::run(&cli.common, a),
         Cmd::Motor(a) => commands::motor::run(&cli.common, a),
+        Cmd::Run(a) => commands::run::run(&cli.common, a),
         Cmd::Bench(a) => commands::bench::run(&cli.common, a),
     };
     match result {

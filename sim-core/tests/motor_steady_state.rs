@@ -46,7 +46,7 @@ fn simulate(params: &Params, slip: f64) -> Measured {
     let mut psi = [0.0f64; 6];
     let (mut k1, mut k2, mut k3, mut k4) = ([0.0; 6], [0.0; 6], [0.0; 6], [0.0; 6]);
     let mut stage = [0.0; 6];
-    let mut cycle_torque = vec![0.0; MEASURE_CYCLES];
+    let mut cycle_torque = [0.0; MEASURE_CYCLES];
     let (mut sum_i2, mut sum_ia2) = (0.0, 0.0);
     let total = settle_steps + MEASURE_CYCLES * steps_per_cycle;
     for n in 0..total {

@@ -1,16 +1,113 @@
-//! `scraper-sim bench`: measured figures (to be filled).
+//! `scraper-sim bench`: model step cost and real-time factor of a 40 s S8 run, and the batch
+//! matrix's throughput, each as the median of repeated measurements in this run.
 
 use crate::common::CommonArgs;
+use crate::dataset::run::{self, RunSpec};
 use anyhow::Result;
 use clap::Args;
+use sim_core::scenario::SCENARIOS;
+use sim_core::{Params, Scenario};
+use std::time::Instant;
 
 #[derive(Debug, Args)]
 pub struct BenchArgs {
+    /// Repetitions of each measurement (the median is reported).
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=100))]
+    pub repeat: u32,
+    /// Also time the full 8 × 7 matrix with noise (in memory, every 10th tick formatted).
+    #[arg(long)]
+    pub matrix: bool,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
 }
 
-pub fn run(_common: &CommonArgs, _args: &BenchArgs) -> Result<()> {
-    anyhow::bail!("not yet")
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Wall time of one 40 s S8 run, in seconds, formatting nothing.
+fn time_s8(params: &Params) -> f64 {
+    let spec = RunSpec { scenario: "S8".parse::<Scenario>().expect("S8"), faults: vec![], seed: 1, ticks: 40_000 };
+    let t = Instant::now();
+    let mut sink = 0.0;
+    run::simulate(params, &spec, |o| {
+        sink += o.v_n_m_s;
+        Ok(())
+    })
+    .expect("no I/O");
+    std::hint::black_box(sink);
+    t.elapsed().as_secs_f64()
+}
+
+/// Wall time of the 56-run matrix over the cores, rows at every 10th tick formatted to memory.
+fn time_matrix(params: &Params) -> (f64, u64) {
+    let specs: Vec<RunSpec> = SCENARIOS
+        .iter()
+        .flat_map(|s| {
+            ["U0", "U1", "U2", "U3", "U4", "U5", "U6"].into_iter().map(move |f| RunSpec {
+                scenario: *s,
+                faults: sim_core::fault::parse_fault_arg(f).expect("catalogue id"),
+                seed: 1,
+                ticks: 40_000,
+            })
+        })
+        .collect();
+    let channel = sim_core::transducers::channel_specs(params);
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let bytes = std::sync::atomic::AtomicU64::new(0);
+    let t = Instant::now();
+    let jobs = std::thread::available_parallelism().map_or(1, |n| n.get());
+    std::thread::scope(|s| {
+        for _ in 0..jobs {
+            s.spawn(|| {
+                let mut buf = Vec::with_capacity(8 << 20);
+                while let Some(spec) = specs.get(next.fetch_add(1, std::sync::atomic::Ordering::Relaxed)) {
+                    buf.clear();
+                    run::simulate(params, spec, |o| {
+                        if (o.tick + 1) % 10 == 0 {
+                            crate::dataset::row::write_row(&mut buf, o, &channel)?;
+                        }
+                        Ok(())
+                    })
+                    .expect("in memory");
+                    bytes.fetch_add(buf.len() as u64, std::sync::atomic::Ordering::Relaxed);
+                }
+            });
+        }
+    });
+    (t.elapsed().as_secs_f64(), bytes.into_inner())
+}
+
+pub fn run(common: &CommonArgs, args: &BenchArgs) -> Result<()> {
+    let params = common.params()?;
+    let steps = 40_000.0 * f64::from(params.substeps_per_tick());
+    let runs: Vec<f64> = (0..args.repeat).map(|_| time_s8(&params)).collect();
+    let s8 = median(runs);
+    let mut report = serde_json::json!({
+        "s8_40s_run_ms": s8 * 1e3,
+        "ns_per_rk4_step": s8 * 1e9 / steps,
+        "real_time_factor": 40.0 / s8,
+        "nodes_per_tendon": params.chain.nodes_per_tendon,
+        "substep_us": params.numerics.substep_us,
+        "repeat": args.repeat,
+    });
+    if args.matrix {
+        let (secs, bytes) = time_matrix(&params);
+        report["matrix_56_runs_s"] = secs.into();
+        report["matrix_csv_mb_every_10"] = (bytes as f64 / 1e6).into();
+    }
+    if args.json {
+        println!("{report}");
+    } else {
+        println!("40 s S8 run: {:.1} ms (median of {})", s8 * 1e3, args.repeat);
+        println!("RK4 step:    {:.0} ns", s8 * 1e9 / steps);
+        println!("real time:   {:.0}×", 40.0 / s8);
+        if args.matrix {
+            println!("8 × 7 matrix with noise, every 10th row: {:.2} s, {:.1} MB of CSV",
+                report["matrix_56_runs_s"].as_f64().unwrap_or(0.0), report["matrix_csv_mb_every_10"].as_f64().unwrap_or(0.0));
+        }
+    }
+    Ok(())
 }

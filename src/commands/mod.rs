@@ -4,3 +4,4 @@ pub mod batch;
 pub mod bench;
 pub mod motor;
 pub mod plot;
+pub mod run;

@@ -87,13 +87,14 @@ fn parse_scenario(s: &str) -> Result<Scenario, String> {
     s.trim().parse::<Scenario>()
 }
 
-/// Canonical fault id: `U0`, a catalogue id, or catalogue ids joined by `+`.
+/// Canonical fault id, as `batch` names its files: `U0`, a catalogue id, or catalogue ids joined
+/// by `+` in catalogue order (`u6+u2` → `U2+U6`).
 fn parse_fault_id(s: &str) -> Result<String, String> {
     let s = s.trim();
     if s.eq_ignore_ascii_case("U0") {
         return Ok("U0".to_string());
     }
-    let mut parts = Vec::new();
+    let mut mask = 0u16;
     for part in s.split('+') {
         let part = part.trim();
         if part.eq_ignore_ascii_case("U0") {
@@ -101,9 +102,9 @@ fn parse_fault_id(s: &str) -> Result<String, String> {
                 "`{s}`: U0 (healthy) cannot be combined with faults"
             ));
         }
-        parts.push(part.parse::<FaultKind>()?.id());
+        mask |= 1 << part.parse::<FaultKind>()?.index();
     }
-    Ok(parts.join("+"))
+    Ok(sim_core::fault::label(mask))
 }
 
 /// Legend label of a run: "S8 U0 (healthy)", "S8 U1 (supply drop)", "S8 U2+U6".
@@ -140,6 +141,15 @@ pub fn dataset_path(dir: &Path, scenario: &Scenario, fault: &str, seed: u64) -> 
 
 pub fn run(_common: &CommonArgs, args: &PlotArgs) -> Result<()> {
     let format = output_format(&args.out)?;
+    if let Some(parent) = args.out.parent().filter(|p| !p.as_os_str().is_empty())
+        && !parent.is_dir()
+    {
+        bail!(
+            "cannot write {}: directory {} does not exist",
+            args.out.display(),
+            parent.display()
+        );
+    }
     let kind = if args.normalised {
         SignalKind::Normalised
     } else if args.measured {
@@ -162,8 +172,8 @@ pub fn run(_common: &CommonArgs, args: &PlotArgs) -> Result<()> {
         let path = dataset_path(&args.dir, &args.scenario, fault, args.seed);
         if !path.is_file() {
             bail!(
-                "dataset file {} not found: write it first with `scraper-sim batch` \
-                 (scenario {}, fault {}, seed {}) into {}",
+                "dataset file {} not found: write it first with \
+                 `scraper-sim batch --scenarios {} --faults {} --seeds {} --out {}`",
                 path.display(),
                 args.scenario.id,
                 fault,
@@ -202,6 +212,7 @@ mod tests {
     fn fault_ids_are_canonical() {
         assert_eq!(parse_fault_id("u0").unwrap(), "U0");
         assert_eq!(parse_fault_id("u2+U6").unwrap(), "U2+U6");
+        assert_eq!(parse_fault_id("U6+u2").unwrap(), "U2+U6");
         assert_eq!(parse_fault_id("PS").unwrap(), "PS");
         assert!(parse_fault_id("U9").is_err());
         assert!(parse_fault_id("U0+U1").is_err());

@@ -25,7 +25,7 @@ pub fn read_columns(path: &Path, names: &[&str]) -> Result<Table> {
         .with_context(|| format!("cannot read {}", path.display()))?;
     let headers = rdr
         .byte_headers()
-        .with_context(|| format!("{}: bad header", path.display()))?
+        .with_context(|| path.display().to_string())?
         .clone();
     let find = |name: &str| -> Result<usize> {
         match headers
@@ -45,7 +45,7 @@ pub fn read_columns(path: &Path, names: &[&str]) -> Result<Table> {
     loop {
         let more = rdr
             .read_byte_record(&mut rec)
-            .with_context(|| format!("{}: bad CSV", path.display()))?;
+            .with_context(|| path.display().to_string())?;
         if !more {
             break;
         }
@@ -95,6 +95,9 @@ fn parse_field(field: &[u8]) -> Option<f64> {
     s.parse::<f64>().ok()
 }
 
+/// A decimation bin: its index, (row, y) of its lowest point, (row, y) of its highest.
+type Bin = (usize, (usize, f64), (usize, f64));
+
 /// Min/max decimation over `buckets` equal time bins of `[t0, t1]`: each bin keeps its lowest and
 /// highest point in time order, so the drawn envelope (noise, spikes) is that of the full data.
 /// Non-finite values break the line; the result is one point list per unbroken segment.
@@ -103,10 +106,8 @@ pub fn decimate(t: &[f64], y: &[f64], t0: f64, t1: f64, buckets: usize) -> Vec<V
     let buckets = buckets.max(1);
     let mut segments = Vec::new();
     let mut seg: Vec<(f64, f64)> = Vec::new();
-    // Current bin: index, (i_min, y_min), (i_max, y_max).
-    let mut bin: Option<(usize, (usize, f64), (usize, f64))> = None;
-    let flush = |bin: &mut Option<(usize, (usize, f64), (usize, f64))>,
-                 seg: &mut Vec<(f64, f64)>| {
+    let mut bin: Option<Bin> = None;
+    let flush = |bin: &mut Option<Bin>, seg: &mut Vec<(f64, f64)>| {
         if let Some((_, (imin, ymin), (imax, ymax))) = bin.take() {
             if imin == imax {
                 seg.push((t[imin], ymin));
@@ -169,24 +170,26 @@ mod tests {
 
     #[test]
     fn reads_by_name_and_reports_errors() {
-        let p = tmp("ok", "a,t_s,b\n1,0.0,2\n3,0.5, \n");
-        let t = read_columns(&p, &["b", "a"]).unwrap();
+        let ok = tmp("ok", "a,t_s,b\n1,0.0,2\n3,0.5, \n");
+        let p = &ok;
+        let t = read_columns(p, &["b", "a"]).unwrap();
         assert_eq!(t.t, vec![0.0, 0.5]);
         assert_eq!(t.y[0][0], 2.0);
         assert!(t.y[0][1].is_nan());
         assert_eq!(t.y[1], vec![1.0, 3.0]);
 
-        let e = read_columns(&p, &["c"]).unwrap_err().to_string();
+        let e = read_columns(p, &["c"]).unwrap_err().to_string();
         assert!(e.contains("missing column `c`"), "{e}");
 
-        let p = tmp("bad", "t_s,b\n0,1\n0.1,x1\n");
-        let e = read_columns(&p, &["b"]).unwrap_err().to_string();
+        let bad = tmp("bad", "t_s,b\n0,1\n0.1,x1\n");
+        let e = read_columns(&bad, &["b"]).unwrap_err().to_string();
         assert!(
             e.contains("line 3") && e.contains("`b`") && e.contains("x1"),
             "{e}"
         );
-        let _ = std::fs::remove_dir_all(p.parent().unwrap());
-        let _ = std::fs::remove_dir_all(tmp("ok", "").parent().unwrap());
+        for p in [&ok, &bad] {
+            let _ = std::fs::remove_dir_all(p.parent().unwrap());
+        }
     }
 
     #[test]

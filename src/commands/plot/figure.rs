@@ -153,7 +153,7 @@ fn draw<DB: DrawingBackend>(fig: &Figure, root: &DrawingArea<DB, Shift>) -> Resu
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
             (lo.min(v), hi.max(v))
         });
-    let (t0, t1) = if t1 > t0 { (t0, t1) } else { (t0, t0 + 1.0) };
+    let (t0, t1) = time_range(t0, t1);
     let stroke = if fig.thick { 2 } else { 1 };
 
     let areas = panels.split_evenly((3, 1));
@@ -175,15 +175,19 @@ fn draw<DB: DrawingBackend>(fig: &Figure, root: &DrawingArea<DB, Shift>) -> Resu
             .axis_desc_style((FAMILY, 17))
             .bold_line_style(RGBColor(215, 215, 215))
             .light_line_style(RGBColor(242, 242, 242))
+            .max_light_lines(1)
             .y_labels(6)
             .x_labels(11)
+            .x_label_formatter(&|v: &f64| format_tick(*v))
             .y_label_formatter(&|v: &f64| format_tick(*v));
         if last {
             mesh.x_desc("t [s]");
         }
         mesh.draw().map_err(e)?;
         for (i, run) in fig.runs.iter().enumerate() {
-            let style = colour(fig, i).stroke_width(stroke);
+            // Noisy overlays: later runs slightly translucent so the ones below still show.
+            let alpha = if fig.thick || i == 0 { 1.0 } else { 0.75 };
+            let style = colour(fig, i).mix(alpha).stroke_width(stroke);
             for seg in decimate(&run.table.t, &run.table.y[p], t0, t1, BUCKETS) {
                 chart.draw_series(LineSeries::new(seg, style)).map_err(e)?;
             }
@@ -192,13 +196,26 @@ fn draw<DB: DrawingBackend>(fig: &Figure, root: &DrawingArea<DB, Shift>) -> Resu
     Ok(())
 }
 
+/// The data's time span, widened to whole seconds when that adds little (39.999 s → 40 s).
+fn time_range(t0: f64, t1: f64) -> (f64, f64) {
+    if t1.partial_cmp(&t0) != Some(std::cmp::Ordering::Greater) {
+        return (t0, t0 + 1.0);
+    }
+    let (a, b) = (t0.floor(), t1.ceil());
+    if (t0 - a) + (b - t1) <= 0.02 * (t1 - t0) {
+        (a, b)
+    } else {
+        (t0, t1)
+    }
+}
+
 /// Tick labels without float noise: integers as integers, otherwise up to 3 significant decimals.
 fn format_tick(v: f64) -> String {
-    if v == 0.0 {
+    if v.abs() < 1e-12 {
         return "0".to_string();
     }
     let a = v.abs();
-    if a >= 1e5 || a < 1e-3 {
+    if !(1e-3..1e5).contains(&a) {
         return format!("{v:.1e}");
     }
     if (v - v.round()).abs() < 1e-9 * a.max(1.0) {
@@ -224,6 +241,10 @@ mod tests {
         assert_eq!(format_tick(0.25), "0.25");
         assert_eq!(format_tick(1.5), "1.5");
         assert_eq!(format_tick(-0.2), "-0.2");
+        assert_eq!(format_tick(5.0), "5");
+        assert_eq!(format_tick(0.30000000000000004), "0.3");
+        assert_eq!(time_range(0.0, 39.999), (0.0, 40.0));
+        assert_eq!(time_range(0.0, 0.19), (0.0, 0.19));
     }
 
     #[test]
