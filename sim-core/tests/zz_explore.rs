@@ -1,32 +1,44 @@
 mod common;
 use common::*;
 use sim_core::*;
-use sim_core::params::OverloadModel;
+use sim_core::params::StartOrder;
 
 #[test]
-fn explore() {
-    let p = Params::joy_bls();
-    let vr = v_ref(&p);
-    for s in ["S1", "S5", "S7"] {
-        let mut pl = Player::scenario(s, 1);
-        let outs = pl.collect(40_000);
-        let t90 = first_time(&outs, 1.0, |o| o.v_n_m_s >= 0.9 * vr);
-        let peak: f64 = outs.iter().take(4000).map(|o| o.motor_torque_nm[0]).fold(0.0, f64::max);
-        let mean2 = mean_over(&outs, 1.0, 3.0, |o| o.motor_torque_nm.iter().sum::<f64>());
-        let mgn2 = mean_over(&outs, 1.0, 3.0, |o| o.m_gn_nm);
-        let ipk: f64 = outs.iter().map(|o| o.current_a[0].max(o.current_a[1]).max(o.current_a[2])).fold(0.0, f64::max);
-        let imax_after: f64 = outs.iter().filter(|o| o.t_ns >= 2_500_000_000).map(|o| o.current_a.iter().cloned().fold(0.0, f64::max)).fold(0.0, f64::max);
-        let last_above = outs.iter().filter(|o| o.current_a.iter().any(|&i| i >= I_PN)).last().map(|o| o.t_ns as f64*1e-9);
-        println!("{s}: t90 {t90:?} peakMe {peak:.0} meanSumMe1-3 {mean2:.0} meanMgn {mgn2:.0} ipk {ipk:.0} imax>2.5 {imax_after:.1} last_above {last_above:?}");
-        for k in [1100, 1200, 1500, 2000, 2500, 3000, 4000] { let o=&outs[k-1]; println!("  t={} v {:.3} i {:.0?} w {:.1?} Me {:.0?}", o.t_ns as f64*1e-9, o.v_n_m_s, o.current_a, o.motor_speed_rad_s, o.motor_torque_nm); }
+fn explore_lock() {
+    // brief's suggestion: chain blocked
+    let mut p = Params::joy_bls();
+    p.resistance.friction_a = 10.0;
+    let mut pl = Player::new(p.clone(), 1, None, &[]);
+    pl.step_with(&[Command::SetLoad { target: 2.0, ramp_ns: 0 }, Command::Start { order: Some(StartOrder::AllAtOnce) }]);
+    let outs = pl.collect(20_000);
+    for k in [100, 1000, 5000, 19000] { let o = &outs[k]; println!("blocked t={:.3} v {:.4} i {:.0?} w {:.1?} th {:.3?}", o.t_ns as f64*1e-9, o.v_n_m_s, o.current_a, o.motor_speed_rad_s, o.thermal_fraction); }
+    // locked rotor: clamp
+    let mut p = Params::joy_bls();
+    p.motor.rotor_inertia_kg_m2 = 1000.0;
+    let mut sim = Simulation::new(p.clone(), 1);
+    sim.step(&Inputs { commands: &[Command::Start { order: Some(StartOrder::AllAtOnce) }] });
+    let mut sumsq = 0.0; let mut n = 0; let mut trip = None; let mut wmax: f64 = 0.0;
+    for _ in 0..20_000 {
+        let mut st = sim.state().clone();
+        for d in 0..3 { wmax = wmax.max(st.x[d*10+6]); st.x[d * 10 + 6] = 0.0; }
+        sim = Simulation::from_state(p.clone(), 1, st);
+        let o = sim.step(&Inputs::default());
+        if o.contactor_closed[0] { sumsq += o.current_a[0].powi(2); n += 1; }
+        if let Some(t) = o.trips[0] { trip = Some((t, o.t_ns)); break; }
+        if o.tick % 2000 == 0 { println!("locked t={:.3} i {:.0?} w {:.4?} th {:.3?}", o.t_ns as f64*1e-9, o.current_a, o.motor_speed_rad_s, o.thermal_fraction); }
     }
-    // S5 + U2
-    for model in [OverloadModel::Thermal, OverloadModel::DefiniteTime] {
-        let mut p = Params::joy_bls(); p.protection.overload_model = model;
-        let mut pl = Player::new(p, 1, Some("S5"), &paper_fault(2));
-        let outs = pl.collect(40_000);
-        let trip = outs.iter().find(|o| o.trips.iter().any(|t| t.is_some())).map(|o| (o.t_ns, o.trips));
-        println!("S5U2 {model:?}: trip {trip:?} thermal {:?}", outs.last().unwrap().thermal_fraction);
-        for k in [1500, 2000, 3000, 5000, 8000, 9000, 9500] { let o=&outs[k-1]; println!("  t={} v {:.3} i {:.0?}", o.t_ns as f64*1e-9, o.v_n_m_s, o.current_a); }
-    }
+    let ieff = (sumsq / n as f64).sqrt();
+    let want = -284.0 * (1.0 - (321.6 / ieff).powi(2)).ln();
+    println!("locked trip {trip:?} ieff {ieff:.1} want {want:.3} wmax {wmax}");
+    // phase loss
+    let mut pl = Player::scenario("S1", 1);
+    pl.run(5000, |_| {});
+    let mut f = FaultSpec::new(FaultKind::PhaseLoss, 5_000_000_000); f.drive_mask = 1;
+    pl.step_with(&[Command::InjectFault(f)]);
+    let outs = pl.collect(3000);
+    let t = outs.iter().find(|o| o.trips.iter().any(|t| t.is_some())).unwrap();
+    println!("phase loss trip at {} {:?} i {:.0?}", t.t_ns as f64*1e-9, t.trips, t.current_a);
+    for k in [10, 100, 500, 990] { let o=&outs[k]; println!(" t {:.3} i {:.0?} w {:.1?} v {:.3}", o.t_ns as f64*1e-9, o.current_a, o.motor_speed_rad_s, o.v_n_m_s); }
+    let o = pl.step_with(&[Command::Reset]); println!("{:?}", o.verdicts());
+    let o = pl.step_with(&[Command::ClearFault(Some(FaultKind::PhaseLoss)), Command::Reset]); println!("{:?} {:?}", o.verdicts(), o.trips);
 }

@@ -169,25 +169,33 @@ impl ChainModel {
         let (dv, df) = d.split_at_mut(m);
         let cc = self.class_constants(s);
         let (k, cd) = (self.stiffness, self.damping);
+        let n = self.n;
+        let (b, c, dd, inv_v_eps) = (self.b, self.c, self.d, self.inv_v_eps);
+        let head_push = drive_force[0] + drive_force[1];
+        let tail_push = drive_force[AUX_DRIVE];
         // Tension of the spring behind node 0 (spring 2N−1, from the last node to node 0).
         let mut behind = f[m - 1] + cd * (v[0] - v[m - 1]);
-        let mut node = |j: usize, class: usize, push: f64| {
+        for j in 0..m {
             let next = if j + 1 == m { 0 } else { j + 1 };
             let rel = v[next] - v[j];
             df[j] = k * rel;
             let ahead = f[j] + cd * rel;
-            let w = self.class_resistance(&cc, class, v[j]);
+            // Node class by position (no lookup): sprockets at 0 and N, upper below N, lower above.
+            let (class, push) = if j == 0 {
+                (SPROCKET, tail_push)
+            } else if j < n {
+                (UPPER, 0.0)
+            } else if j == n {
+                (SPROCKET, head_push)
+            } else {
+                (LOWER, 0.0)
+            };
+            let q = v[j];
+            let aq = q.abs();
+            let poly = cc.friction[class] + aq * (b + aq * (c + aq * dd));
+            let w = cc.g_mf_cos[class] * poly * fast_tanh(q * inv_v_eps) + cc.slope_force[class];
             dv[j] = (ahead - behind + push - w) * cc.inv_mass[class];
             behind = ahead;
-        };
-        // The four runs of the loop, so that each node's class is known without a lookup.
-        node(0, SPROCKET, drive_force[AUX_DRIVE]);
-        for j in 1..self.n {
-            node(j, UPPER, 0.0);
-        }
-        node(self.n, SPROCKET, drive_force[0] + drive_force[1]);
-        for j in self.n + 1..m {
-            node(j, LOWER, 0.0);
         }
     }
 
