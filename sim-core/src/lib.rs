@@ -8,6 +8,7 @@
 //! Determinism: the same [`Params`], seed and commands give bit-identical [`Outputs`]; all
 //! transcendental functions come from the pure-Rust `libm`.
 
+pub mod codec;
 pub mod command;
 pub mod equivalent_circuit;
 pub mod fault;
@@ -19,6 +20,7 @@ pub mod profile;
 pub mod rms;
 pub mod scenario;
 pub mod simulation;
+pub mod snapshot;
 pub mod state;
 pub mod switchgear;
 pub mod transducers;
