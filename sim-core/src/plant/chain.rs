@@ -169,33 +169,39 @@ impl ChainModel {
         let (dv, df) = d.split_at_mut(m);
         let cc = self.class_constants(s);
         let (k, cd) = (self.stiffness, self.damping);
-        let n = self.n;
-        let (b, c, dd, inv_v_eps) = (self.b, self.c, self.d, self.inv_v_eps);
-        let head_push = drive_force[0] + drive_force[1];
-        let tail_push = drive_force[AUX_DRIVE];
-        // Tension of the spring behind node 0 (spring 2N−1, from the last node to node 0).
-        let mut behind = f[m - 1] + cd * (v[0] - v[m - 1]);
-        for j in 0..m {
-            let next = if j + 1 == m { 0 } else { j + 1 };
-            let rel = v[next] - v[j];
+        // Pass 1: spring rates, and each spring's tension T_j (kept in dv for now).
+        for j in 0..m - 1 {
+            let rel = v[j + 1] - v[j];
             df[j] = k * rel;
-            let ahead = f[j] + cd * rel;
-            // Node class by position (no lookup): sprockets at 0 and N, upper below N, lower above.
-            let (class, push) = if j == 0 {
-                (SPROCKET, tail_push)
-            } else if j < n {
-                (UPPER, 0.0)
-            } else if j == n {
-                (SPROCKET, head_push)
-            } else {
-                (LOWER, 0.0)
-            };
-            let q = v[j];
+            dv[j] = f[j] + cd * rel;
+        }
+        let rel = v[0] - v[m - 1];
+        df[m - 1] = k * rel;
+        dv[m - 1] = f[m - 1] + cd * rel;
+        // Pass 2, downwards so that T_{j−1} is still there: net spring force T_j − T_{j−1}.
+        let t_last = dv[m - 1];
+        for j in (1..m).rev() {
+            dv[j] -= dv[j - 1];
+        }
+        dv[0] -= t_last;
+        // Pass 3, per run of nodes of one class: drive force, resistance, inverse mass.
+        let n = self.n;
+        self.accelerate(&mut dv[0..1], &v[0..1], &cc, SPROCKET, drive_force[AUX_DRIVE]);
+        self.accelerate(&mut dv[1..n], &v[1..n], &cc, UPPER, 0.0);
+        self.accelerate(&mut dv[n..n + 1], &v[n..n + 1], &cc, SPROCKET, drive_force[0] + drive_force[1]);
+        self.accelerate(&mut dv[n + 1..m], &v[n + 1..m], &cc, LOWER, 0.0);
+    }
+
+    /// dv = (net spring force + push − W(v))/m over a run of nodes of one class.
+    #[inline(always)]
+    fn accelerate(&self, dv: &mut [f64], v: &[f64], cc: &ClassConstants, class: usize, push: f64) {
+        let (a, g_mf_cos, slope, inv_m) = (cc.friction[class], cc.g_mf_cos[class], cc.slope_force[class], cc.inv_mass[class]);
+        let (b, c, d, inv_v_eps) = (self.b, self.c, self.d, self.inv_v_eps);
+        for (dv, &q) in dv.iter_mut().zip(v) {
             let aq = q.abs();
-            let poly = cc.friction[class] + aq * (b + aq * (c + aq * dd));
-            let w = cc.g_mf_cos[class] * poly * fast_tanh(q * inv_v_eps) + cc.slope_force[class];
-            dv[j] = (ahead - behind + push - w) * cc.inv_mass[class];
-            behind = ahead;
+            let poly = a + aq * (b + aq * (c + aq * d));
+            let w = g_mf_cos * poly * fast_tanh(q * inv_v_eps) + slope;
+            *dv = (*dv + push - w) * inv_m;
         }
     }
 

@@ -129,14 +129,15 @@ pub fn differing_floats(a: &Outputs, b: &Outputs) -> Vec<String> {
     fa.iter().zip(&fb).filter(|(x, y)| x.1.to_bits() != y.1.to_bits()).map(|(x, _)| x.0.clone()).collect()
 }
 
-/// The non-float outputs (everything but the floats of [`floats`]) with `fault_mask` optionally
-/// masked out, as a comparable debug string.
-pub fn discrete(o: &Outputs, ignore_fault_mask: bool) -> String {
+/// The non-float outputs (everything but the floats of [`floats`]) as a comparable debug string.
+/// `ignore_faults` leaves out what a run with injected faults differs in by construction: the
+/// fault mask (the label) and the verdicts (the `InjectFault` commands of tick 0).
+pub fn discrete(o: &Outputs, ignore_faults: bool) -> String {
     format!(
         "tick {} t {} mask {} run {:?} mode {:?} k {:?} u {:?} trips {:?} estop {} breaker {} op {:?} req {} nf {} verdicts {:?}",
         o.tick,
         o.t_ns,
-        if ignore_fault_mask { 0 } else { o.fault_mask },
+        if ignore_faults { 0 } else { o.fault_mask },
         o.run_state,
         o.control_mode,
         o.contactor_closed,
@@ -147,7 +148,7 @@ pub fn discrete(o: &Outputs, ignore_fault_mask: bool) -> String {
         o.operator_command,
         o.controller_request,
         o.numerical_fault,
-        o.verdicts(),
+        if ignore_faults { &[] } else { o.verdicts() },
     )
 }
 
