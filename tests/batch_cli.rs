@@ -40,7 +40,8 @@ fn assert_ok(o: &Output) {
 fn files_and_manifest_are_identical_whatever_the_jobs() {
     let a = TempDir::new("jobs1");
     let b = TempDir::new("jobs2");
-    let args = ["--scenarios", "S2,S4", "--faults", "U0,U2", "--seeds", "1..2", "--duration", "3s", "--every", "5"];
+    let args =
+        ["--scenarios", "S2,S4", "--faults", "U0,U2", "--seeds", "1..2", "--duration", "3s", "--every", "5"];
     let mut one = args.to_vec();
     one.extend(["--jobs", "1"]);
     let mut two = args.to_vec();
@@ -101,7 +102,8 @@ fn another_seed_changes_only_the_measured_columns() {
 fn bad_flags_and_configs_exit_2_with_one_line() {
     let d = TempDir::new("bad");
     let bad_config = d.0.join("bad.toml");
-    let default = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/joy-bls.toml")).unwrap();
+    let default =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/joy-bls.toml")).unwrap();
     std::fs::write(&bad_config, default.replace("ratio = 13.0", "ratio = -13.0")).unwrap();
     let binary = d.0.join("binary.toml");
     std::fs::write(&binary, [0u8, 159, 146, 150, 255, 0, 1]).unwrap();
@@ -139,7 +141,9 @@ fn bad_flags_and_configs_exit_2_with_one_line() {
 #[test]
 fn unknown_scenario_and_fault_exit_2() {
     let d = TempDir::new("ids");
-    for (flag, value, needle) in [("--scenarios", "S9", "unknown scenario"), ("--faults", "U7", "unknown fault")] {
+    for (flag, value, needle) in
+        [("--scenarios", "S9", "unknown scenario"), ("--faults", "U7", "unknown fault")]
+    {
         let o = batch(&d.0, &[flag, value, "--duration", "0.01s"]);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{err}");

@@ -15,14 +15,9 @@ struct TempDir(PathBuf);
 
 impl TempDir {
     fn new(name: &str) -> Self {
-        let nanos = SystemTime::now()
-            .duration_since(UNIX_EPOCH)
-            .unwrap()
-            .as_nanos();
-        let dir = std::env::temp_dir().join(format!(
-            "scraper-sim-plot-cli-{name}-{}-{nanos}",
-            std::process::id()
-        ));
+        let nanos = SystemTime::now().duration_since(UNIX_EPOCH).unwrap().as_nanos();
+        let dir =
+            std::env::temp_dir().join(format!("scraper-sim-plot-cli-{name}-{}-{nanos}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         Self(dir)
     }
@@ -42,21 +37,9 @@ fn write_dataset(dir: &Path, fault: &str, scale: f64) {
         let t = i as f64 * 0.2;
         let on = (1.0..34.0).contains(&t);
         let k_z = ((t - 1.0) / 8.0).clamp(0.0, 1.0);
-        let v = if on {
-            1.1 * scale * (1.0 - (-(t - 1.0) / 0.8).exp())
-        } else {
-            0.0
-        };
-        let m_gn = if on {
-            (8000.0 + 12000.0 * k_z) / scale
-        } else {
-            0.0
-        };
-        let m_gp = if on {
-            (4000.0 + 9000.0 * k_z) / scale
-        } else {
-            0.0
-        };
+        let v = if on { 1.1 * scale * (1.0 - (-(t - 1.0) / 0.8).exp()) } else { 0.0 };
+        let m_gn = if on { (8000.0 + 12000.0 * k_z) / scale } else { 0.0 };
+        let m_gp = if on { (4000.0 + 9000.0 * k_z) / scale } else { 0.0 };
         let noise = ((i * 7919) % 13) as f64 / 13.0 - 0.5;
         let (vm, gm, pm) = (v + 0.02 * noise, m_gn + 500.0 * noise, m_gp + 300.0 * noise);
         writeln!(
@@ -73,11 +56,7 @@ fn write_dataset(dir: &Path, fault: &str, scale: f64) {
 }
 
 fn plot(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_scraper-sim"))
-        .arg("plot")
-        .args(args)
-        .output()
-        .expect("run scraper-sim")
+    Command::new(env!("CARGO_BIN_EXE_scraper-sim")).arg("plot").args(args).output().expect("run scraper-sim")
 }
 
 fn assert_ok(out: &Output) {
@@ -97,15 +76,7 @@ fn png_and_svg_figures() {
     write_dataset(&tmp.0, "U1", 0.93);
 
     let png = tmp.0.join("fig.png");
-    let out = plot(&[
-        dir,
-        "--scenario",
-        "S8",
-        "--faults",
-        "U0,U1",
-        "--out",
-        png.to_str().unwrap(),
-    ]);
+    let out = plot(&[dir, "--scenario", "S8", "--faults", "U0,U1", "--out", png.to_str().unwrap()]);
     assert_ok(&out);
     let bytes = std::fs::read(&png).unwrap();
     assert!(bytes.starts_with(b"\x89PNG\r\n\x1a\n"), "not a PNG");
@@ -115,38 +86,19 @@ fn png_and_svg_figures() {
     assert_eq!((width, height), (1200, 900));
 
     let svg = tmp.0.join("fig.svg");
-    let out = plot(&[
-        dir,
-        "--scenario",
-        "S8",
-        "--faults",
-        "U0,U1",
-        "--measured",
-        "--out",
-        svg.to_str().unwrap(),
-    ]);
+    let out =
+        plot(&[dir, "--scenario", "S8", "--faults", "U0,U1", "--measured", "--out", svg.to_str().unwrap()]);
     assert_ok(&out);
     let text = std::fs::read_to_string(&svg).unwrap();
     assert!(text.contains("<svg"), "not an SVG");
     assert!(text.contains("S8 U0 (healthy)"), "no healthy legend label");
     assert!(text.contains("S8 U1"), "no faulty legend label");
     assert!(text.contains("M_gp [N·m]") && text.contains("v_n [m/s]") && text.contains("t [s]"));
-    assert!(
-        text.contains("measured"),
-        "title does not name the signal kind"
-    );
+    assert!(text.contains("measured"), "title does not name the signal kind");
 
     let svg = tmp.0.join("norm.svg");
-    let out = plot(&[
-        dir,
-        "--scenario",
-        "S8",
-        "--faults",
-        "U0,U1",
-        "--normalised",
-        "--out",
-        svg.to_str().unwrap(),
-    ]);
+    let out =
+        plot(&[dir, "--scenario", "S8", "--faults", "U0,U1", "--normalised", "--out", svg.to_str().unwrap()]);
     assert_ok(&out);
     let text = std::fs::read_to_string(&svg).unwrap();
     assert!(text.contains("M_gp [-]") && text.contains("normalised"));
@@ -161,12 +113,7 @@ fn bad_input_exits_2_with_one_line() {
     let png = png.to_str().unwrap();
 
     let one_line_error = |out: &Output, needle: &str| {
-        assert_eq!(
-            out.status.code(),
-            Some(2),
-            "stderr: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        assert_eq!(out.status.code(), Some(2), "stderr: {}", String::from_utf8_lossy(&out.stderr));
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
         assert!(err.contains(needle), "`{needle}` not in: {err}");
@@ -179,32 +126,17 @@ fn bad_input_exits_2_with_one_line() {
     assert!(!Path::new(png).exists());
 
     // Unknown output extension.
-    let out = plot(&[
-        dir,
-        "--scenario",
-        "S8",
-        "--faults",
-        "U0",
-        "--out",
-        "fig.jpg",
-    ]);
+    let out = plot(&[dir, "--scenario", "S8", "--faults", "U0", "--out", "fig.jpg"]);
     one_line_error(&out, ".jpg");
 
     // Missing column.
-    std::fs::write(
-        tmp.0.join("S8_U2_seed1.csv"),
-        "t_s,v_n_m_s,m_gn_nm\n0,0,0\n",
-    )
-    .unwrap();
+    std::fs::write(tmp.0.join("S8_U2_seed1.csv"), "t_s,v_n_m_s,m_gn_nm\n0,0,0\n").unwrap();
     let out = plot(&[dir, "--scenario", "S8", "--faults", "U2", "--out", png]);
     one_line_error(&out, "m_gp_nm");
 
     // Unparsable value: file, line and column.
-    std::fs::write(
-        tmp.0.join("S8_U3_seed1.csv"),
-        "t_s,v_n_m_s,m_gn_nm,m_gp_nm\n0,0,0,0\n0.1,0,zz,0\n",
-    )
-    .unwrap();
+    std::fs::write(tmp.0.join("S8_U3_seed1.csv"), "t_s,v_n_m_s,m_gn_nm,m_gp_nm\n0,0,0,0\n0.1,0,zz,0\n")
+        .unwrap();
     let out = plot(&[dir, "--scenario", "S8", "--faults", "U3", "--out", png]);
     one_line_error(&out, "S8_U3_seed1.csv: line 3, column `m_gn_nm`");
 }

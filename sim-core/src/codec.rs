@@ -14,7 +14,8 @@ pub fn encode<T: Serialize>(value: &T) -> Vec<u8> {
 
 /// Decodes a value that must fill `bytes` exactly.
 pub fn decode<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, String> {
-    let (v, used): (T, usize) = bincode::serde::decode_from_slice(bytes, config()).map_err(|e| e.to_string())?;
+    let (v, used): (T, usize) =
+        bincode::serde::decode_from_slice(bytes, config()).map_err(|e| e.to_string())?;
     if used != bytes.len() {
         return Err(format!("{} trailing bytes after the value", bytes.len() - used));
     }

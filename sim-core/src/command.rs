@@ -35,7 +35,9 @@ pub struct ControlFrame {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum Command {
     /// Start the conveyor (local mode); `order` overrides the configured start order.
-    Start { order: Option<StartOrder> },
+    Start {
+        order: Option<StartOrder>,
+    },
     /// Stop: open the drives for a run-down.
     Stop,
     /// Emergency stop: every contactor and the breaker open on this tick, latched.
@@ -43,7 +45,10 @@ pub enum Command {
     /// Clear latched trips and e-stop, if no cause persists. Never starts.
     Reset,
     /// Ramp the loading coefficient k_z to `target` over `ramp_ns`.
-    SetLoad { target: f64, ramp_ns: u64 },
+    SetLoad {
+        target: f64,
+        ramp_ns: u64,
+    },
     /// Inject (or replace) a fault.
     InjectFault(FaultSpec),
     /// Clear one fault kind, or all when `None`.
@@ -109,7 +114,10 @@ impl fmt::Display for Refusal {
             }
             Self::ControllerStillMissing => write!(f, "controller heartbeat still missing"),
             Self::RemoteControl => {
-                write!(f, "remote control: the request is passed to the controller, which switches the drives")
+                write!(
+                    f,
+                    "remote control: the request is passed to the controller, which switches the drives"
+                )
             }
             Self::NotRemoteControl => write!(f, "controller commands are ignored in local control"),
             Self::InvalidValue => write!(f, "invalid value"),

@@ -70,10 +70,7 @@ impl Complex {
     }
 
     fn mul(self, o: Self) -> Self {
-        Self::new(
-            self.re * o.re - self.im * o.im,
-            self.re * o.im + self.im * o.re,
-        )
+        Self::new(self.re * o.re - self.im * o.im, self.re * o.im + self.im * o.re)
     }
 
     fn norm_sqr(self) -> f64 {
@@ -164,11 +161,8 @@ pub fn operating_point(motor: &Motor, supply: &Supply, slip: f64) -> OperatingPo
     let y_rotor = y_cages.div(Complex::new(1.0, 0.0).add(x_r0.mul(y_cages)));
     let y_m = Complex::new(0.0, omega * motor.magnetising_inductance_h).recip();
     let z_air_gap = y_m.add(y_rotor).recip();
-    let z = Complex::new(
-        motor.stator_resistance_ohm,
-        omega * motor.stator_leakage_inductance_h,
-    )
-    .add(z_air_gap);
+    let z =
+        Complex::new(motor.stator_resistance_ohm, omega * motor.stator_leakage_inductance_h).add(z_air_gap);
 
     let i_s = Complex::new(u_phase, 0.0).div(z);
     let e_air_gap = i_s.mul(z_air_gap);
@@ -262,11 +256,7 @@ mod tests {
 
     fn assert_within(what: &str, got: f64, want: f64, rel: f64) {
         let dev = (got - want) / want;
-        assert!(
-            dev.abs() <= rel,
-            "{what}: {got} vs {want} ({:+.3} %)",
-            100.0 * dev
-        );
+        assert!(dev.abs() <= rel, "{what}: {got} vs {want} ({:+.3} %)", 100.0 * dev);
     }
 
     /// MODEL.md §3's "this set" column, to 1 %.
@@ -280,18 +270,8 @@ mod tests {
         assert!(ds.breakdown_below_slip_limit);
         assert_within("breakdown torque", ds.breakdown.torque_nm, 2579.0, 0.01);
         assert_within("breakdown slip", ds.breakdown.slip, 0.041, 0.01);
-        assert_within(
-            "locked-rotor torque",
-            ds.locked_rotor.torque_nm,
-            2984.0,
-            0.01,
-        );
-        assert_within(
-            "locked-rotor current",
-            ds.locked_rotor.current_a,
-            1625.0,
-            0.01,
-        );
+        assert_within("locked-rotor torque", ds.locked_rotor.torque_nm, 2984.0, 0.01);
+        assert_within("locked-rotor current", ds.locked_rotor.current_a, 1625.0, 0.01);
     }
 
     #[test]
@@ -315,13 +295,9 @@ mod tests {
             let op = operating_point(m, &p.supply, s);
             let [i1, i2] = op.cage_currents_a;
             let w_sync = synchronous_speed_rad_s(m, &p.supply);
-            let t = 3.0 * (i1 * i1 * m.cage1_resistance_ohm + i2 * i2 * m.cage2_resistance_ohm)
-                / (s * w_sync);
-            assert!(
-                (t - op.torque_nm).abs() <= 1e-9 * t.abs(),
-                "s = {s}: {t} vs {}",
-                op.torque_nm
-            );
+            let t =
+                3.0 * (i1 * i1 * m.cage1_resistance_ohm + i2 * i2 * m.cage2_resistance_ohm) / (s * w_sync);
+            assert!((t - op.torque_nm).abs() <= 1e-9 * t.abs(), "s = {s}: {t} vs {}", op.torque_nm);
         }
     }
 

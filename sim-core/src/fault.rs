@@ -142,14 +142,10 @@ impl fmt::Display for FaultKind {
 impl FromStr for FaultKind {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        CATALOGUE
-            .iter()
-            .find(|f| f.id.eq_ignore_ascii_case(s))
-            .map(|f| f.kind)
-            .ok_or_else(|| {
-                let ids: Vec<&str> = CATALOGUE.iter().map(|f| f.id).collect();
-                format!("unknown fault `{s}`: expected U0 or one of {}", ids.join(", "))
-            })
+        CATALOGUE.iter().find(|f| f.id.eq_ignore_ascii_case(s)).map(|f| f.kind).ok_or_else(|| {
+            let ids: Vec<&str> = CATALOGUE.iter().map(|f| f.id).collect();
+            format!("unknown fault `{s}`: expected U0 or one of {}", ids.join(", "))
+        })
     }
 }
 
@@ -199,11 +195,7 @@ impl FaultSpec {
     /// The fault's effect at time t: neutral + r(t)·(magnitude − neutral).
     pub fn effect(&self, t_ns: u64) -> f64 {
         let r = self.activation.value(t_ns);
-        if self.kind.is_multiplier() {
-            1.0 + r * (self.magnitude - 1.0)
-        } else {
-            r * self.magnitude
-        }
+        if self.kind.is_multiplier() { 1.0 + r * (self.magnitude - 1.0) } else { r * self.magnitude }
     }
 
     pub fn acts_on_drive(&self, drive: usize) -> bool {
@@ -248,9 +240,7 @@ impl FaultTable {
 
     /// Bit mask of the kinds active at t (bit = kind index).
     pub fn active_mask(&self, t_ns: u64) -> u16 {
-        self.iter()
-            .filter(|f| f.activation.is_active(t_ns))
-            .fold(0, |m, f| m | (1 << f.kind.index()))
+        self.iter().filter(|f| f.activation.is_active(t_ns)).fold(0, |m, f| m | (1 << f.kind.index()))
     }
 }
 
@@ -259,7 +249,8 @@ pub fn label(mask: u16) -> String {
     if mask == 0 {
         return "U0".into();
     }
-    let ids: Vec<&str> = CATALOGUE.iter().filter(|f| mask & (1 << f.kind.index()) != 0).map(|f| f.id).collect();
+    let ids: Vec<&str> =
+        CATALOGUE.iter().filter(|f| mask & (1 << f.kind.index()) != 0).map(|f| f.id).collect();
     ids.join("+")
 }
 

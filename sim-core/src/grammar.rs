@@ -17,9 +17,10 @@ pub fn parse_duration_ns(s: &str) -> Result<u64, String> {
     } else {
         (t, 1.0e9)
     };
-    let v: f64 = num.trim().parse().map_err(|_| format!("`{s}` is not a duration (e.g. 40s, 250ms, 30m, 1h)"))?;
+    let v: f64 =
+        num.trim().parse().map_err(|_| format!("`{s}` is not a duration (e.g. 40s, 250ms, 30m, 1h)"))?;
     let ns = v * scale;
-    if !ns.is_finite() || ns < 0.0 || ns > 1.0e18 {
+    if !(0.0..=1.0e18).contains(&ns) {
         return Err(format!("duration `{s}` out of range: allowed 0 ≤ x ≤ 11 days"));
     }
     Ok(ns.round() as u64)

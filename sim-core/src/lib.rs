@@ -8,6 +8,10 @@
 //! Determinism: the same [`Params`], seed and commands give bit-identical [`Outputs`]; all
 //! transcendental functions come from the pure-Rust `libm`.
 
+// Per-drive and per-phase arrays are indexed in parallel: `for d in 0..DRIVES` reads clearer
+// than zipped iterators in the physics.
+#![allow(clippy::needless_range_loop)]
+
 pub mod codec;
 pub mod command;
 pub mod equivalent_circuit;

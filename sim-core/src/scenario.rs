@@ -21,14 +21,78 @@ pub struct Scenario {
 
 /// Table 4 (MODEL.md §11). Each runs 40 s.
 pub const SCENARIOS: [Scenario; 8] = [
-    Scenario { id: "S1", name: "idle run-up", initial_load: 0.0, on_s: 1.0, load_ramp_s: None, unload_ramp_s: None, off_s: None },
-    Scenario { id: "S2", name: "idle run-up, run-down", initial_load: 0.0, on_s: 1.0, load_ramp_s: None, unload_ramp_s: None, off_s: Some(20.0) },
-    Scenario { id: "S3", name: "idle run-up, loading, run-down", initial_load: 0.0, on_s: 1.0, load_ramp_s: Some((8.0, 16.0)), unload_ramp_s: None, off_s: Some(30.0) },
-    Scenario { id: "S4", name: "idle run-up, loading, unloading, run-down", initial_load: 0.0, on_s: 1.0, load_ramp_s: Some((8.0, 16.0)), unload_ramp_s: Some((22.0, 30.0)), off_s: Some(34.0) },
-    Scenario { id: "S5", name: "run-up with material", initial_load: 1.0, on_s: 1.0, load_ramp_s: None, unload_ramp_s: None, off_s: None },
-    Scenario { id: "S6", name: "run-up with material, unloading, run-down", initial_load: 1.0, on_s: 1.0, load_ramp_s: None, unload_ramp_s: Some((15.0, 23.0)), off_s: Some(30.0) },
-    Scenario { id: "S7", name: "run-up with loading", initial_load: 0.0, on_s: 1.0, load_ramp_s: Some((1.0, 9.0)), unload_ramp_s: None, off_s: None },
-    Scenario { id: "S8", name: "run-up with loading, unloading, run-down", initial_load: 0.0, on_s: 1.0, load_ramp_s: Some((1.0, 9.0)), unload_ramp_s: Some((22.0, 30.0)), off_s: Some(34.0) },
+    Scenario {
+        id: "S1",
+        name: "idle run-up",
+        initial_load: 0.0,
+        on_s: 1.0,
+        load_ramp_s: None,
+        unload_ramp_s: None,
+        off_s: None,
+    },
+    Scenario {
+        id: "S2",
+        name: "idle run-up, run-down",
+        initial_load: 0.0,
+        on_s: 1.0,
+        load_ramp_s: None,
+        unload_ramp_s: None,
+        off_s: Some(20.0),
+    },
+    Scenario {
+        id: "S3",
+        name: "idle run-up, loading, run-down",
+        initial_load: 0.0,
+        on_s: 1.0,
+        load_ramp_s: Some((8.0, 16.0)),
+        unload_ramp_s: None,
+        off_s: Some(30.0),
+    },
+    Scenario {
+        id: "S4",
+        name: "idle run-up, loading, unloading, run-down",
+        initial_load: 0.0,
+        on_s: 1.0,
+        load_ramp_s: Some((8.0, 16.0)),
+        unload_ramp_s: Some((22.0, 30.0)),
+        off_s: Some(34.0),
+    },
+    Scenario {
+        id: "S5",
+        name: "run-up with material",
+        initial_load: 1.0,
+        on_s: 1.0,
+        load_ramp_s: None,
+        unload_ramp_s: None,
+        off_s: None,
+    },
+    Scenario {
+        id: "S6",
+        name: "run-up with material, unloading, run-down",
+        initial_load: 1.0,
+        on_s: 1.0,
+        load_ramp_s: None,
+        unload_ramp_s: Some((15.0, 23.0)),
+        off_s: Some(30.0),
+    },
+    Scenario {
+        id: "S7",
+        name: "run-up with loading",
+        initial_load: 0.0,
+        on_s: 1.0,
+        load_ramp_s: Some((1.0, 9.0)),
+        unload_ramp_s: None,
+        off_s: None,
+    },
+    Scenario {
+        id: "S8",
+        name: "run-up with loading, unloading, run-down",
+        initial_load: 0.0,
+        on_s: 1.0,
+        load_ramp_s: Some((1.0, 9.0)),
+        unload_ramp_s: Some((22.0, 30.0)),
+        off_s: Some(34.0),
+    },
 ];
 
 /// The paper's scenario length (s).
@@ -51,12 +115,21 @@ fn ticks(s: f64, tick_ns: u64) -> u64 {
 impl Scenario {
     /// The scenario as commands at tick offsets, in order. All three drives switch together.
     pub fn timeline(&self, tick_ns: u64) -> Vec<TimedCommand> {
-        let mut out = vec![TimedCommand { tick: 0, command: Command::SetLoad { target: self.initial_load, ramp_ns: 0 } }];
-        out.push(TimedCommand { tick: ticks(self.on_s, tick_ns), command: Command::Start { order: Some(StartOrder::AllAtOnce) } });
+        let mut out = vec![TimedCommand {
+            tick: 0,
+            command: Command::SetLoad { target: self.initial_load, ramp_ns: 0 },
+        }];
+        out.push(TimedCommand {
+            tick: ticks(self.on_s, tick_ns),
+            command: Command::Start { order: Some(StartOrder::AllAtOnce) },
+        });
         for (ramp, target) in [(self.load_ramp_s, 1.0), (self.unload_ramp_s, 0.0)] {
             if let Some((a, b)) = ramp {
                 let ramp_ns = ((b - a) * 1.0e9).round() as u64;
-                out.push(TimedCommand { tick: ticks(a, tick_ns), command: Command::SetLoad { target, ramp_ns } });
+                out.push(TimedCommand {
+                    tick: ticks(a, tick_ns),
+                    command: Command::SetLoad { target, ramp_ns },
+                });
             }
         }
         if let Some(off) = self.off_s {

@@ -100,7 +100,11 @@ impl Simulation {
             plant,
             seed,
             transducers,
-            scratch: Scratch { k: std::array::from_fn(|_| vec![0.0; n]), tmp: vec![0.0; n], before: vec![0.0; n] },
+            scratch: Scratch {
+                k: std::array::from_fn(|_| vec![0.0; n]),
+                tmp: vec![0.0; n],
+                before: vec![0.0; n],
+            },
             outputs: Outputs::default(),
             signals: PlantSignals::default(),
             h_ns,
@@ -185,7 +189,8 @@ impl Simulation {
             conducts,
             k_z: self.state.load.value(t_ns),
             friction_lower: self.params.resistance.friction_a + f.effect(FaultKind::LowerGutterDust, t_ns),
-            material_kg_per_m: self.params.material.mass_kg_per_m + f.effect(FaultKind::MaterialOverload, t_ns),
+            material_kg_per_m: self.params.material.mass_kg_per_m
+                + f.effect(FaultKind::MaterialOverload, t_ns),
         }
     }
 
@@ -227,7 +232,11 @@ impl Simulation {
     pub fn step(&mut self, inputs: &Inputs<'_>) -> &Outputs {
         self.outputs.verdict_count = 0;
         for (i, cmd) in inputs.commands.iter().enumerate() {
-            let v = if i < MAX_COMMANDS_PER_TICK { self.apply(cmd) } else { Verdict::Rejected(Refusal::TooManyCommands) };
+            let v = if i < MAX_COMMANDS_PER_TICK {
+                self.apply(cmd)
+            } else {
+                Verdict::Rejected(Refusal::TooManyCommands)
+            };
             if i < MAX_COMMANDS_PER_TICK {
                 self.outputs.verdicts[i] = v;
                 self.outputs.verdict_count = i + 1;
@@ -272,7 +281,7 @@ impl Simulation {
         self.signals = self.plant.signals(&self.state.x, &s3);
         self.protect(h, drive_on, &s3);
         let substep_index = t_end / self.h_ns;
-        if substep_index % self.substeps_per_sample == 0 {
+        if substep_index.is_multiple_of(self.substeps_per_sample) {
             let truth = self.truth();
             let f = &self.state.faults;
             let mut sigma = [1.0; CHANNELS];
@@ -304,7 +313,9 @@ impl Simulation {
         let u = stage.line_voltage_v;
         if u < self.params.breaker.undervoltage_ratio * self.params.supply.line_voltage_v {
             self.state.undervoltage_s += h;
-            if self.state.breaker_closed && self.state.undervoltage_s >= self.params.breaker.undervoltage_delay_s - 0.5 * h {
+            if self.state.breaker_closed
+                && self.state.undervoltage_s >= self.params.breaker.undervoltage_delay_s - 0.5 * h
+            {
                 self.state.breaker_closed = false;
                 for d in 0..DRIVES {
                     self.latch_trip(d, TripKind::Undervoltage, u, tick);
@@ -345,8 +356,16 @@ impl Simulation {
         let mut commanded_on = false;
         let mut conduct = true;
         for (d, on) in drive_on.iter().enumerate() {
-            let (u_s, k) = self.requested(d, now);
-            if u_s && k {
+            // In local control a start commands all three drives, even those the sequence has
+            // not closed yet: Running waits for the whole sequence.
+            let commanded = match self.state.control_mode {
+                ControlMode::Local => self.state.sequencer.on,
+                ControlMode::Remote => {
+                    let (u_s, k) = self.requested(d, now);
+                    u_s && k
+                }
+            };
+            if commanded {
                 commanded_on = true;
                 conduct &= on;
             }
@@ -505,7 +524,8 @@ impl Simulation {
                 }
             }
             ControlMode::Local => {
-                let any = self.state.control.drives.iter().any(|r| r.contactor_closed && r.control_voltage_on);
+                let any =
+                    self.state.control.drives.iter().any(|r| r.contactor_closed && r.control_voltage_on);
                 if any {
                     self.state.sequencer.start(0, Some(crate::params::StartOrder::AllAtOnce));
                 } else {
@@ -527,11 +547,17 @@ impl Simulation {
             let relay = &self.state.relays[d];
             match t.kind {
                 TripKind::Overload if relay.thermal_fraction() > p.protection.thermal_reset_fraction => {
-                    return Err(Refusal::ThermalStillHot { drive: d as u8, percent_of_trip: 100.0 * relay.thermal_fraction() });
+                    return Err(Refusal::ThermalStillHot {
+                        drive: d as u8,
+                        percent_of_trip: 100.0 * relay.thermal_fraction(),
+                    });
                 }
                 TripKind::Asymmetry => {
                     let on = [FaultKind::PhaseLoss, FaultKind::PhaseSag].iter().any(|k| {
-                        self.state.faults.get(*k).is_some_and(|f| f.activation.is_active(now) && f.acts_on_drive(d))
+                        self.state
+                            .faults
+                            .get(*k)
+                            .is_some_and(|f| f.activation.is_active(now) && f.acts_on_drive(d))
                     });
                     if on {
                         return Err(Refusal::PhaseFaultStillOn { drive: d as u8 });
@@ -540,7 +566,9 @@ impl Simulation {
                 TripKind::Undervoltage if self.bus_voltage(now) < low => {
                     return Err(Refusal::UndervoltageStillPresent { volts: self.bus_voltage(now) });
                 }
-                TripKind::Watchdog if self.state.controller_missing => return Err(Refusal::ControllerStillMissing),
+                TripKind::Watchdog if self.state.controller_missing => {
+                    return Err(Refusal::ControllerStillMissing);
+                }
                 _ => {}
             }
         }

@@ -110,7 +110,10 @@ mod tests {
     fn run(sim: &mut Simulation, from: u64, to: u64, out: &mut Vec<[u64; 8]>) {
         for k in from..to {
             let cmds: Vec<Command> = match k {
-                0 => vec![Command::Start { order: None }, Command::SetLoad { target: 1.0, ramp_ns: 1_500_000_000 }],
+                0 => vec![
+                    Command::Start { order: None },
+                    Command::SetLoad { target: 1.0, ramp_ns: 1_500_000_000 },
+                ],
                 900 => vec![Command::InjectFault(FaultSpec::new(FaultKind::VnTransducer, 1_000_000_000))],
                 _ => vec![],
             };
@@ -152,7 +155,10 @@ mod tests {
         let mid = flipped.len() / 2;
         flipped[mid] ^= 0x10;
         assert!(matches!(Snapshot::from_bytes(&flipped), Err(SnapshotError::Corrupted { .. })));
-        assert!(matches!(Snapshot::from_bytes(&bytes[..bytes.len() - 3]), Err(SnapshotError::Truncated { .. })));
+        assert!(matches!(
+            Snapshot::from_bytes(&bytes[..bytes.len() - 3]),
+            Err(SnapshotError::Truncated { .. })
+        ));
         let mut v2 = bytes.clone();
         v2[8] = 9;
         let e = Snapshot::from_bytes(&v2).unwrap_err();

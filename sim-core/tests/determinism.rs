@@ -1,6 +1,9 @@
 //! Determinism: the same params, seed and commands give bit-identical outputs and state; the seed
 //! reaches only the transducer noise (MODEL.md §9, §13).
 
+// Channels and drives are indexed in parallel arrays, as in the model.
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 
 use common::*;
@@ -44,7 +47,9 @@ fn other_seed_changes_only_the_measured_columns() {
         }
         assert_eq!(discrete(&oa, false), discrete(ob, false));
     }
-    println!("ticks of {TICKS} where each measured channel differs between seeds 42 and 43: {measured_differs:?}");
+    println!(
+        "ticks of {TICKS} where each measured channel differs between seeds 42 and 43: {measured_differs:?}"
+    );
     for (c, n) in measured_differs.iter().enumerate() {
         assert!(*n > TICKS / 2, "measured channel {c} differs in only {n} ticks");
     }
@@ -65,7 +70,11 @@ fn snapshot_and_clone_continue_bit_identically() {
         let oa = a.sim.step(&sim_core::Inputs::default()).clone();
         let oc = cloned.step(&sim_core::Inputs::default()).clone();
         let or = restored.step(&sim_core::Inputs::default());
-        assert!(differing_floats(&oa, &oc).is_empty() && differing_floats(&oa, or).is_empty(), "tick {}", oa.tick);
+        assert!(
+            differing_floats(&oa, &oc).is_empty() && differing_floats(&oa, or).is_empty(),
+            "tick {}",
+            oa.tick
+        );
         assert_eq!(discrete(&oa, false), discrete(or, false));
     }
     let c = a.sim.state().checksum();

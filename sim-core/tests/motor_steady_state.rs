@@ -39,9 +39,8 @@ fn simulate(params: &Params, slip: f64) -> Measured {
         let th = 2.0 * PI * f * t;
         space_vector(libm::sin(th), libm::cos(th), u_m, [1.0; 3])
     };
-    let deriv = |psi: &[f64; 6], t: f64, d: &mut [f64; 6]| {
-        motor.derivatives(psi, omega_m, voltage(t), [true; 2], d)
-    };
+    let deriv =
+        |psi: &[f64; 6], t: f64, d: &mut [f64; 6]| motor.derivatives(psi, omega_m, voltage(t), [true; 2], d);
 
     let mut psi = [0.0f64; 6];
     let (mut k1, mut k2, mut k3, mut k4) = ([0.0; 6], [0.0; 6], [0.0; 6], [0.0; 6]);
@@ -78,10 +77,7 @@ fn simulate(params: &Params, slip: f64) -> Measured {
     }
     let samples = (MEASURE_CYCLES * steps_per_cycle) as f64;
     let torque_nm = cycle_torque.iter().sum::<f64>() / MEASURE_CYCLES as f64;
-    let torque_spread = cycle_torque
-        .iter()
-        .map(|t| ((t - torque_nm) / torque_nm).abs())
-        .fold(0.0, f64::max);
+    let torque_spread = cycle_torque.iter().map(|t| ((t - torque_nm) / torque_nm).abs()).fold(0.0, f64::max);
     Measured {
         torque_nm,
         // Amplitude-invariant: |i_s| is the phase peak, so RMS = √(mean |i_s|² / 2).
@@ -93,33 +89,15 @@ fn simulate(params: &Params, slip: f64) -> Measured {
 
 fn assert_within(what: &str, got: f64, want: f64, rel: f64) {
     let dev = (got - want) / want;
-    assert!(
-        dev.abs() <= rel,
-        "{what}: {got} vs {want} ({:+.3} %)",
-        100.0 * dev
-    );
+    assert!(dev.abs() <= rel, "{what}: {got} vs {want} ({:+.3} %)", 100.0 * dev);
 }
 
 fn check_settles_to_circuit(params: &Params, slip: f64) -> (Measured, OperatingPoint) {
     let measured = simulate(params, slip);
     let circuit = equivalent_circuit::operating_point(&params.motor, &params.supply, slip);
-    assert!(
-        measured.torque_spread < 1e-4,
-        "not settled at s = {slip}: {}",
-        measured.torque_spread
-    );
-    assert_within(
-        &format!("torque at s = {slip}"),
-        measured.torque_nm,
-        circuit.torque_nm,
-        0.005,
-    );
-    assert_within(
-        &format!("current at s = {slip}"),
-        measured.current_a,
-        circuit.current_a,
-        0.005,
-    );
+    assert!(measured.torque_spread < 1e-4, "not settled at s = {slip}: {}", measured.torque_spread);
+    assert_within(&format!("torque at s = {slip}"), measured.torque_nm, circuit.torque_nm, 0.005);
+    assert_within(&format!("current at s = {slip}"), measured.current_a, circuit.current_a, 0.005);
     assert_within(
         &format!("phase-a current at s = {slip}"),
         measured.phase_a_current_a,
@@ -145,10 +123,7 @@ fn double_cage_settles_to_equivalent_circuit_near_breakdown() {
 
 #[test]
 fn paper_single_cage_settles_to_equivalent_circuit() {
-    let path = Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../configs/joy-bls-paper.toml"
-    ));
+    let path = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../configs/joy-bls-paper.toml"));
     let params = sim_core::params::load_params(path, &[]).expect("paper preset loads");
     assert_eq!(params.motor.rotor_cages, 1);
     let (m, c) = check_settles_to_circuit(&params, params.motor.rated_slip);

@@ -3,15 +3,22 @@
 
 use sim_core::{Command, FaultKind, FaultSpec, Inputs, Params, Simulation};
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::cell::Cell;
 
 struct Counting;
 
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+thread_local! {
+    // Per thread: the test harness's own threads may allocate meanwhile.
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+fn allocations() -> u64 {
+    ALLOCATIONS.with(Cell::get)
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
@@ -31,7 +38,7 @@ fn step_does_not_allocate() {
         Command::InjectFault(FaultSpec::new(FaultKind::VnTransducer, 500_000_000)),
         Command::InjectFault(FaultSpec::new(FaultKind::LowerGutterDust, 1_000_000_000)),
     ];
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = allocations();
     sim.step(&Inputs { commands: &start });
     let mut top_speed = 0.0f64;
     for k in 0..2000 {
@@ -40,7 +47,7 @@ fn step_does_not_allocate() {
         let o = sim.step(&Inputs { commands: cmds });
         top_speed = top_speed.max(o.v_n_m_s);
     }
-    let after = ALLOCATIONS.load(Ordering::Relaxed);
+    let after = allocations();
     assert_eq!(after - before, 0, "step allocated {} times", after - before);
     assert!(top_speed > 1.0, "the conveyor ran ({top_speed} m/s)");
 }

@@ -1,6 +1,9 @@
 //! The paper's qualitative claims about scenarios (Table 4) and faults (Table 5), as MODEL.md
 //! §11–12 state them.
 
+// Channels and drives are indexed in parallel arrays, as in the model.
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 
 use common::*;
@@ -15,7 +18,8 @@ fn run_up_with_material_needs_more_torque_and_takes_longer() {
     let s1 = Player::scenario("S1", 1).collect(4 * TICKS_PER_S);
     let s5 = Player::scenario("S5", 1).collect(4 * TICKS_PER_S);
     let summary = |outs: &[sim_core::Outputs]| {
-        let t90 = first_time(outs, ON_S, |o| o.v_n_m_s >= 0.9 * vr).expect("reaches 0.9·v_ref within 3 s") - ON_S;
+        let t90 =
+            first_time(outs, ON_S, |o| o.v_n_m_s >= 0.9 * vr).expect("reaches 0.9·v_ref within 3 s") - ON_S;
         let mean_me = mean_over(outs, ON_S, ON_S + 2.0, |o| o.motor_torque_nm.iter().sum());
         let mean_mgn = mean_over(outs, ON_S, ON_S + 2.0, |o| o.m_gn_nm);
         let peak_me = outs.iter().map(|o| o.motor_torque_nm[0]).fold(f64::MIN, f64::max);
@@ -48,12 +52,21 @@ fn run_up_with_loading_does_not_overload() {
             }
         }
     });
-    println!("S7: largest drive current from 2.5 s to 40 s: {:.1} A (drive {} at {:.3} s), I_pn = {I_PN} A", worst.0, worst.2, worst.1);
+    println!(
+        "S7: largest drive current from 2.5 s to 40 s: {:.1} A (drive {} at {:.3} s), I_pn = {I_PN} A",
+        worst.0, worst.2, worst.1
+    );
     assert!(worst.0 < I_PN && worst.0 > 200.0, "largest current {} A", worst.0);
 }
 
 /// Plays U0 and `faults` side by side and hands both outputs of each tick to `f`.
-fn lockstep(scenario: &str, seed: u64, faults: &[sim_core::FaultSpec], ticks: u64, mut f: impl FnMut(&sim_core::Outputs, &sim_core::Outputs)) {
+fn lockstep(
+    scenario: &str,
+    seed: u64,
+    faults: &[sim_core::FaultSpec],
+    ticks: u64,
+    mut f: impl FnMut(&sim_core::Outputs, &sim_core::Outputs),
+) {
     let mut healthy = Player::new(Params::joy_bls(), seed, Some(scenario), &[]);
     let mut faulty = Player::new(Params::joy_bls(), seed, Some(scenario), faults);
     for _ in 0..ticks {
@@ -70,11 +83,14 @@ fn column(name: &str, prefix: &str) -> Option<usize> {
 #[test]
 fn plant_faults_change_the_true_signals_in_s4() {
     let names = ["M_gn", "M_gp", "v_n", "I0", "I1", "I2"];
-    for (u, kind) in [(1, FaultKind::SupplyDrop), (2, FaultKind::LowerGutterDust), (3, FaultKind::MaterialOverload)] {
+    for (u, kind) in
+        [(1, FaultKind::SupplyDrop), (2, FaultKind::LowerGutterDust), (3, FaultKind::MaterialOverload)]
+    {
         let mut truth_differs = [0u64; 6];
         let mut first_difference_s = f64::INFINITY;
         // Means over the idle stretch (5–8 s) and the full-load stretch (17–22 s): [healthy, faulty].
-        let (mut idle_mgn, mut full_mgn, mut full_speed, mut full_i) = ([0.0; 2], [0.0; 2], [0.0; 2], [0.0; 2]);
+        let (mut idle_mgn, mut full_mgn, mut full_speed, mut full_i) =
+            ([0.0; 2], [0.0; 2], [0.0; 2], [0.0; 2]);
         lockstep("S4", 1, &[fault(kind)], 40 * TICKS_PER_S, |h, f| {
             let t = h.t_ns as f64 * 1e-9;
             for c in 0..6 {
@@ -97,7 +113,14 @@ fn plant_faults_change_the_true_signals_in_s4() {
         println!(
             "S4 U{u}: ticks with a differing truth column {truth_differs:?} (first at {first_difference_s:.3} s); \
              idle M_gn {:.0} → {:.0} N·m; full load M_gn {:.0} → {:.0} N·m, ω_m {:.3} → {:.3} rad/s, I0 {:.1} → {:.1} A",
-            idle_mgn[0], idle_mgn[1], full_mgn[0], full_mgn[1], full_speed[0], full_speed[1], full_i[0], full_i[1]
+            idle_mgn[0],
+            idle_mgn[1],
+            full_mgn[0],
+            full_mgn[1],
+            full_speed[0],
+            full_speed[1],
+            full_i[0],
+            full_i[1]
         );
         for (c, n) in truth_differs.iter().enumerate() {
             assert!(*n > 1000, "U{u}: truth column {} differs in only {n} ticks", names[c]);
@@ -144,13 +167,20 @@ fn material_overload_without_material_equals_healthy_exactly() {
 #[test]
 fn transducer_faults_change_only_their_own_measured_channel() {
     // U4 → M_gp (column 1), U5 → M_gn (column 0), U6 → v_n (column 2).
-    for (u, kind, own) in [(4, FaultKind::MgpTransducer, 1), (5, FaultKind::MgnTransducer, 0), (6, FaultKind::VnTransducer, 2)] {
+    for (u, kind, own) in
+        [(4, FaultKind::MgpTransducer, 1), (5, FaultKind::MgnTransducer, 0), (6, FaultKind::VnTransducer, 2)]
+    {
         let ticks = 10 * TICKS_PER_S;
         let mut own_differs = 0u64;
         let (mut healthy_sq, mut faulty_sq) = (0.0, 0.0);
         lockstep("S8", 3, &[fault(kind)], ticks, |h, f| {
             for name in differing_floats(h, f) {
-                assert_eq!(column(&name, "measured["), Some(own), "U{u} at tick {}: `{name}` differs", h.tick);
+                assert_eq!(
+                    column(&name, "measured["),
+                    Some(own),
+                    "U{u} at tick {}: `{name}` differs",
+                    h.tick
+                );
                 own_differs += 1;
             }
             assert_eq!(discrete(h, true), discrete(f, true));
@@ -159,7 +189,9 @@ fn transducer_faults_change_only_their_own_measured_channel() {
             faulty_sq += (f.measured[own] - f.truth[own]).powi(2);
         });
         let sigma_ratio = (faulty_sq / healthy_sq).sqrt();
-        println!("U{u}: own measured column differs in {own_differs} of {ticks} ticks; noise σ ratio {sigma_ratio:.1} (magnitude 50)");
+        println!(
+            "U{u}: own measured column differs in {own_differs} of {ticks} ticks; noise σ ratio {sigma_ratio:.1} (magnitude 50)"
+        );
         assert!(own_differs > ticks * 9 / 10);
         // σ × 50, a little less where the range clamps the wider noise.
         assert!((35.0..55.0).contains(&sigma_ratio), "σ ratio {sigma_ratio}");
@@ -170,7 +202,8 @@ fn transducer_faults_change_only_their_own_measured_channel() {
 fn transducer_faults_do_nothing_with_noise_off() {
     let mut p = Params::joy_bls();
     p.transducers.noise_enabled = false;
-    let faults = [fault(FaultKind::MgpTransducer), fault(FaultKind::MgnTransducer), fault(FaultKind::VnTransducer)];
+    let faults =
+        [fault(FaultKind::MgpTransducer), fault(FaultKind::MgnTransducer), fault(FaultKind::VnTransducer)];
     let mut healthy = Player::new(p.clone(), 3, Some("S8"), &[]);
     let mut faulty = Player::new(p, 3, Some("S8"), &faults);
     for _ in 0..3 * TICKS_PER_S {

@@ -1,6 +1,9 @@
 //! Physics acceptance (MODEL.md §13): the steady-state force balance of the whole plant, and
 //! fourth-order convergence of the fixed-step RK4.
 
+// Channels and drives are indexed in parallel arrays, as in the model.
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 
 use common::*;
@@ -35,7 +38,13 @@ fn steady(scenario: &str, seconds: u64) -> Steady {
         }
     }
     let n = TICKS_PER_S as f64;
-    Steady { sum_me_nm: me / n, resistance_n: w / n, m_gn_nm: mgn / n, v_n_m_s: v / n, motor_speed_rad_s: wm / n }
+    Steady {
+        sum_me_nm: me / n,
+        resistance_n: w / n,
+        m_gn_nm: mgn / n,
+        v_n_m_s: v / n,
+        motor_speed_rad_s: wm / n,
+    }
 }
 
 /// Σ M_e = R_tot·r/(i·η_p) to 1 %, and R_tot is the hand value g·a·Σ m_f (every node well above
@@ -57,7 +66,11 @@ fn check_force_balance(scenario: &str, k_z: f64) -> f64 {
         s.resistance_n
     );
     assert!(err.abs() < 0.01, "{scenario}: force balance off by {:.3} %", 100.0 * err);
-    assert!((s.resistance_n / hand_w - 1.0).abs() < 1e-6, "{scenario}: R_tot {} vs hand {hand_w}", s.resistance_n);
+    assert!(
+        (s.resistance_n / hand_w - 1.0).abs() < 1e-6,
+        "{scenario}: R_tot {} vs hand {hand_w}",
+        s.resistance_n
+    );
     err
 }
 
@@ -90,7 +103,11 @@ fn state_scale(i: usize, nodes: usize) -> f64 {
 
 fn scaled_error(x: &[f64], reference: &[f64]) -> f64 {
     let nodes = (x.len() - 30) / 2;
-    x.iter().zip(reference).enumerate().map(|(i, (a, b))| (a - b).abs() / state_scale(i, nodes)).fold(0.0, f64::max)
+    x.iter()
+        .zip(reference)
+        .enumerate()
+        .map(|(i, (a, b))| (a - b).abs() / state_scale(i, nodes))
+        .fold(0.0, f64::max)
 }
 
 fn params_with_substep(h_us: u32) -> Params {
@@ -162,7 +179,12 @@ fn higher_torque_goes_with_lower_speed() {
     let full = steady("S5", 30);
     println!(
         "steady k_z = 0: M_gn {:.0} N·m, v_n {:.4} m/s, ω_m {:.3} rad/s; k_z = 1: M_gn {:.0} N·m, v_n {:.4} m/s, ω_m {:.3} rad/s",
-        idle.m_gn_nm, idle.v_n_m_s, idle.motor_speed_rad_s, full.m_gn_nm, full.v_n_m_s, full.motor_speed_rad_s
+        idle.m_gn_nm,
+        idle.v_n_m_s,
+        idle.motor_speed_rad_s,
+        full.m_gn_nm,
+        full.v_n_m_s,
+        full.motor_speed_rad_s
     );
     assert!(full.m_gn_nm > 3.0 * idle.m_gn_nm);
     assert!(full.v_n_m_s < idle.v_n_m_s - 0.01);

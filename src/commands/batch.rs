@@ -67,11 +67,15 @@ pub fn run(common: &CommonArgs, args: &BatchArgs) -> Result<()> {
         params.transducers.noise_enabled = n == OnOff::On;
     }
     if args.format == Format::Parquet {
-        bail!("--format parquet is not built in (arrow and parquet take minutes to build on 2 cores); use --format csv, which pandas reads directly");
+        bail!(
+            "--format parquet is not built in (arrow and parquet take minutes to build on 2 cores); use --format csv, which pandas reads directly"
+        );
     }
     let specs = plan(&params, args)?;
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create output directory {}", args.out.display()))?;
-    let jobs = args.jobs.map_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()), |j| j as usize);
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create output directory {}", args.out.display()))?;
+    let jobs =
+        args.jobs.map_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()), |j| j as usize);
     let started = std::time::Instant::now();
     let entries = execute(&params, &specs, &args.out, args.every, jobs)?;
     let m = Manifest {
@@ -86,7 +90,8 @@ pub fn run(common: &CommonArgs, args: &BatchArgs) -> Result<()> {
         runs: entries,
     };
     let path = args.out.join("manifest.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&m)? + "\n").with_context(|| format!("cannot write {}", path.display()))?;
+    std::fs::write(&path, serde_json::to_string_pretty(&m)? + "\n")
+        .with_context(|| format!("cannot write {}", path.display()))?;
     let rows: u64 = m.runs.iter().map(|r| r.rows).sum();
     let secs = started.elapsed().as_secs_f64();
     if args.json {
@@ -106,17 +111,25 @@ fn plan(params: &Params, args: &BatchArgs) -> Result<Vec<RunSpec>> {
     let scenarios: Vec<Scenario> = if args.scenarios == "all" {
         SCENARIOS.to_vec()
     } else {
-        args.scenarios.split(',').map(|s| s.trim().parse()).collect::<Result<_, String>>().map_err(anyhow::Error::msg)?
+        args.scenarios
+            .split(',')
+            .map(|s| s.trim().parse())
+            .collect::<Result<_, String>>()
+            .map_err(anyhow::Error::msg)?
     };
-    let fault_items: Vec<&str> =
-        if args.faults == "all" { vec!["U0", "U1", "U2", "U3", "U4", "U5", "U6"] } else { args.faults.split(',').collect() };
+    let fault_items: Vec<&str> = if args.faults == "all" {
+        vec!["U0", "U1", "U2", "U3", "U4", "U5", "U6"]
+    } else {
+        args.faults.split(',').collect()
+    };
     let faults: Vec<_> = fault_items
         .iter()
         .map(|f| sim_core::fault::parse_fault_arg(f.trim()))
         .collect::<Result<_, String>>()
         .map_err(|e| anyhow::anyhow!("--faults: {e}"))?;
     let seeds = grammar::parse_seeds(&args.seeds).map_err(|e| anyhow::anyhow!("--seeds: {e}"))?;
-    let duration_ns = grammar::parse_duration_ns(&args.duration).map_err(|e| anyhow::anyhow!("--duration: {e}"))?;
+    let duration_ns =
+        grammar::parse_duration_ns(&args.duration).map_err(|e| anyhow::anyhow!("--duration: {e}"))?;
     let ticks = duration_ns / params.tick_ns();
     if ticks == 0 {
         bail!("--duration {} is shorter than one tick", args.duration);
@@ -135,7 +148,10 @@ fn plan(params: &Params, args: &BatchArgs) -> Result<Vec<RunSpec>> {
 /// Runs the specs over `jobs` threads; the manifest entries come back in plan order.
 fn execute(params: &Params, specs: &[RunSpec], out: &Path, every: u64, jobs: usize) -> Result<Vec<RunEntry>> {
     let bar = ProgressBar::new(specs.len() as u64);
-    bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} runs {elapsed} eta {eta} {msg}").expect("template"));
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} runs {elapsed} eta {eta} {msg}")
+            .expect("template"),
+    );
     let next = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<Result<RunEntry>>>> = Mutex::new((0..specs.len()).map(|_| None).collect());
     std::thread::scope(|scope| {
@@ -193,7 +209,8 @@ fn write_run(params: &Params, spec: &RunSpec, out: &Path, every: u64) -> Result<
         Ok(())
     })
     .with_context(|| format!("cannot write {}", path.display()))?;
-    let hashing = w.into_inner().map_err(|e| anyhow::anyhow!("cannot write {}: {}", path.display(), e.error()))?;
+    let hashing =
+        w.into_inner().map_err(|e| anyhow::anyhow!("cannot write {}: {}", path.display(), e.error()))?;
     Ok(RunEntry {
         file: name,
         scenario: spec.scenario.id,

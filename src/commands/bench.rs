@@ -29,7 +29,8 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 /// Wall time of one 40 s S8 run, in seconds, formatting nothing.
 fn time_s8(params: &Params) -> f64 {
-    let spec = RunSpec { scenario: "S8".parse::<Scenario>().expect("S8"), faults: vec![], seed: 1, ticks: 40_000 };
+    let spec =
+        RunSpec { scenario: "S8".parse::<Scenario>().expect("S8"), faults: vec![], seed: 1, ticks: 40_000 };
     let t = Instant::now();
     let mut sink = 0.0;
     run::simulate(params, &spec, |o| {
@@ -105,8 +106,11 @@ pub fn run(common: &CommonArgs, args: &BenchArgs) -> Result<()> {
         println!("RK4 step:    {:.0} ns", s8 * 1e9 / steps);
         println!("real time:   {:.0}×", 40.0 / s8);
         if args.matrix {
-            println!("8 × 7 matrix with noise, every 10th row: {:.2} s, {:.1} MB of CSV",
-                report["matrix_56_runs_s"].as_f64().unwrap_or(0.0), report["matrix_csv_mb_every_10"].as_f64().unwrap_or(0.0));
+            println!(
+                "8 × 7 matrix with noise, every 10th row: {:.2} s, {:.1} MB of CSV",
+                report["matrix_56_runs_s"].as_f64().unwrap_or(0.0),
+                report["matrix_csv_mb_every_10"].as_f64().unwrap_or(0.0)
+            );
         }
     }
     Ok(())

@@ -34,12 +34,7 @@ struct Row {
 }
 
 fn row(quantity: impl Into<String>, table3: f64, model: f64, decimals: usize) -> Row {
-    Row {
-        quantity: quantity.into(),
-        table3,
-        model,
-        decimals,
-    }
+    Row { quantity: quantity.into(), table3, model, decimals }
 }
 
 /// The data sheet beside Table 3 as a plain-text table with a footnote.
@@ -48,55 +43,15 @@ fn table(ds: &DataSheet) -> String {
     let b = &ds.breakdown;
     let l = &ds.locked_rotor;
     let rows = [
-        row(
-            format!("rated torque at s = {} (N·m)", r.slip),
-            ec::TABLE3_RATED_TORQUE_NM,
-            r.torque_nm,
-            0,
-        ),
-        row(
-            "rated current (A)",
-            ec::TABLE3_RATED_CURRENT_A,
-            r.current_a,
-            0,
-        ),
-        row(
-            "rated power factor cos φ",
-            ec::TABLE3_RATED_POWER_FACTOR,
-            r.power_factor,
-            3,
-        ),
-        row(
-            "rated mechanical power (kW) ¹",
-            ec::TABLE3_RATED_POWER_W / 1e3,
-            r.mechanical_power_w / 1e3,
-            1,
-        ),
-        row(
-            "rated speed (rpm)",
-            ec::TABLE3_RATED_SPEED_RPM,
-            r.speed_rad_s * 30.0 / PI,
-            1,
-        ),
-        row(
-            "breakdown torque (N·m)",
-            ec::TABLE3_BREAKDOWN_TORQUE_NM,
-            b.torque_nm,
-            0,
-        ),
+        row(format!("rated torque at s = {} (N·m)", r.slip), ec::TABLE3_RATED_TORQUE_NM, r.torque_nm, 0),
+        row("rated current (A)", ec::TABLE3_RATED_CURRENT_A, r.current_a, 0),
+        row("rated power factor cos φ", ec::TABLE3_RATED_POWER_FACTOR, r.power_factor, 3),
+        row("rated mechanical power (kW) ¹", ec::TABLE3_RATED_POWER_W / 1e3, r.mechanical_power_w / 1e3, 1),
+        row("rated speed (rpm)", ec::TABLE3_RATED_SPEED_RPM, r.speed_rad_s * 30.0 / PI, 1),
+        row("breakdown torque (N·m)", ec::TABLE3_BREAKDOWN_TORQUE_NM, b.torque_nm, 0),
         row("breakdown slip", ec::TABLE3_BREAKDOWN_SLIP, b.slip, 4),
-        row(
-            "locked-rotor torque (N·m)",
-            ec::TABLE3_LOCKED_ROTOR_TORQUE_NM,
-            l.torque_nm,
-            0,
-        ),
-        row(
-            "locked-rotor current (A)",
-            ec::TABLE3_LOCKED_ROTOR_CURRENT_A,
-            l.current_a,
-            0,
-        ),
+        row("locked-rotor torque (N·m)", ec::TABLE3_LOCKED_ROTOR_TORQUE_NM, l.torque_nm, 0),
+        row("locked-rotor current (A)", ec::TABLE3_LOCKED_ROTOR_CURRENT_A, l.current_a, 0),
     ];
     let headers = ["quantity", "Table 3", "this model", "deviation %"];
     let cells: Vec<[String; 4]> = rows

@@ -98,9 +98,7 @@ fn parse_fault_id(s: &str) -> Result<String, String> {
     for part in s.split('+') {
         let part = part.trim();
         if part.eq_ignore_ascii_case("U0") {
-            return Err(format!(
-                "`{s}`: U0 (healthy) cannot be combined with faults"
-            ));
+            return Err(format!("`{s}`: U0 (healthy) cannot be combined with faults"));
         }
         mask |= 1 << part.parse::<FaultKind>()?.index();
     }
@@ -123,14 +121,8 @@ fn output_format(out: &Path) -> Result<Format> {
     match ext.to_ascii_lowercase().as_str() {
         "png" => Ok(Format::Png),
         "svg" => Ok(Format::Svg),
-        "" => bail!(
-            "output {} has no extension: use .png or .svg",
-            out.display()
-        ),
-        _ => bail!(
-            "unknown output extension `.{ext}` of {}: use .png or .svg",
-            out.display()
-        ),
+        "" => bail!("output {} has no extension: use .png or .svg", out.display()),
+        _ => bail!("unknown output extension `.{ext}` of {}: use .png or .svg", out.display()),
     }
 }
 
@@ -144,11 +136,7 @@ pub fn run(_common: &CommonArgs, args: &PlotArgs) -> Result<()> {
     if let Some(parent) = args.out.parent().filter(|p| !p.as_os_str().is_empty())
         && !parent.is_dir()
     {
-        bail!(
-            "cannot write {}: directory {} does not exist",
-            args.out.display(),
-            parent.display()
-        );
+        bail!("cannot write {}: directory {} does not exist", args.out.display(), parent.display());
     }
     let kind = if args.normalised {
         SignalKind::Normalised
@@ -182,11 +170,7 @@ pub fn run(_common: &CommonArgs, args: &PlotArgs) -> Result<()> {
             );
         }
         let table = data::read_columns(&path, &columns)?;
-        runs.push(figure::Run {
-            label: run_label(&args.scenario, fault),
-            healthy: *fault == "U0",
-            table,
-        });
+        runs.push(figure::Run { label: run_label(&args.scenario, fault), healthy: *fault == "U0", table });
     }
     let title = format!(
         "Scenario {} ({}), seed {}: {}",
@@ -195,12 +179,8 @@ pub fn run(_common: &CommonArgs, args: &PlotArgs) -> Result<()> {
         args.seed,
         kind.describe()
     );
-    let fig = figure::Figure {
-        title,
-        axis_labels: kind.axis_labels(),
-        thick: kind == SignalKind::True,
-        runs,
-    };
+    let fig =
+        figure::Figure { title, axis_labels: kind.axis_labels(), thick: kind == SignalKind::True, runs };
     figure::render(&fig, &args.out, format)
 }
 
@@ -224,10 +204,7 @@ mod tests {
         assert_eq!(run_label(&s, "U0"), "S8 U0 (healthy)");
         assert_eq!(run_label(&s, "U1"), "S8 U1 (supply drop)");
         assert_eq!(run_label(&s, "U2+U6"), "S8 U2+U6");
-        assert_eq!(
-            dataset_path(Path::new("d"), &s, "U2+U6", 3),
-            Path::new("d/S8_U2+U6_seed3.csv")
-        );
+        assert_eq!(dataset_path(Path::new("d"), &s, "U2+U6", 3), Path::new("d/S8_U2+U6_seed3.csv"));
     }
 
     #[test]

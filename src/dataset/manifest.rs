@@ -47,7 +47,7 @@ impl FaultEntry {
         Self {
             id: f.kind.id(),
             onset_s: a.onset_ns as f64 * 1.0e-9,
-            end_s: (a.end_ns != u64::MAX).then(|| a.end_ns as f64 * 1.0e-9),
+            end_s: (a.end_ns != u64::MAX).then_some(a.end_ns as f64 * 1.0e-9),
             ramp_s: a.ramp_ns as f64 * 1.0e-9,
             magnitude: f.magnitude,
             unit: f.kind.info().magnitude_unit,

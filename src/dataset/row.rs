@@ -3,7 +3,7 @@
 
 use sim_core::Outputs;
 use sim_core::fault;
-use sim_core::transducers::{Channel, ChannelSpec, CHANNELS};
+use sim_core::transducers::{CHANNELS, Channel, ChannelSpec};
 use std::io::{self, Write};
 
 /// The header, in column order (MODEL.md §11 row timing; `*_meas` transducer outputs, `*_norm`
@@ -19,7 +19,11 @@ struct F(f64);
 impl std::fmt::Display for F {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let a = self.0.abs();
-        if a != 0.0 && !(1.0e-4..1.0e15).contains(&a) { write!(f, "{:e}", self.0) } else { write!(f, "{}", self.0) }
+        if a != 0.0 && !(1.0e-4..1.0e15).contains(&a) {
+            write!(f, "{:e}", self.0)
+        } else {
+            write!(f, "{}", self.0)
+        }
     }
 }
 

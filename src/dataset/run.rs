@@ -27,7 +27,11 @@ impl RunSpec {
 
 /// Steps the run and hands every tick's outputs to `each`. Commands are the scenario's timeline
 /// plus fault injections at tick 0 (each fault carries its own onset).
-pub fn simulate(params: &Params, spec: &RunSpec, mut each: impl FnMut(&Outputs) -> std::io::Result<()>) -> std::io::Result<()> {
+pub fn simulate(
+    params: &Params,
+    spec: &RunSpec,
+    mut each: impl FnMut(&Outputs) -> std::io::Result<()>,
+) -> std::io::Result<()> {
     let mut sim = Simulation::new(params.clone(), spec.seed);
     let mut timeline: Vec<TimedCommand> = spec.scenario.timeline(sim.tick_ns());
     for f in &spec.faults {

@@ -38,10 +38,8 @@ const SECTIONS: [&str; 13] = [
 /// Loads `path`, applies `overrides` (`section.key=value`, TOML values) and validates the result.
 pub fn load_params(path: &Path, overrides: &[String]) -> Result<Params, ConfigError> {
     let file = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| ConfigError::Unreadable {
-        file: file.clone(),
-        reason: e.to_string(),
-    })?;
+    let bytes = std::fs::read(path)
+        .map_err(|e| ConfigError::Unreadable { file: file.clone(), reason: e.to_string() })?;
     let text = String::from_utf8(bytes).map_err(|e| ConfigError::Syntax {
         file: file.clone(),
         reason: format!("not UTF-8 text (invalid byte at offset {})", e.utf8_error().valid_up_to()),
@@ -144,20 +142,14 @@ fn check_section(name: &str, single: toml::Table) -> Result<(), toml::de::Error>
 /// Applies `section.key=value` to the table; the field must already exist.
 fn apply_override(table: &mut toml::Table, arg: &str) -> Result<(), ConfigError> {
     let err = |reason: String| ConfigError::Override { arg: arg.to_string(), reason };
-    let (path, raw) = arg
-        .split_once('=')
-        .ok_or_else(|| err("expected section.key=value".into()))?;
-    let (section, key) = path
-        .trim()
-        .split_once('.')
-        .ok_or_else(|| err("expected section.key=value".into()))?;
+    let (path, raw) = arg.split_once('=').ok_or_else(|| err("expected section.key=value".into()))?;
+    let (section, key) =
+        path.trim().split_once('.').ok_or_else(|| err("expected section.key=value".into()))?;
     let slot = table
         .get_mut(section)
         .and_then(|s| s.as_table_mut())
         .ok_or_else(|| err(format!("unknown section `{section}`")))?;
-    let old = slot
-        .get(key)
-        .ok_or_else(|| err(format!("unknown field `{key}` in [{section}]")))?;
+    let old = slot.get(key).ok_or_else(|| err(format!("unknown field `{key}` in [{section}]")))?;
     let value = parse_value(raw.trim(), old).map_err(err)?;
     slot.insert(key.to_string(), value);
     Ok(())

@@ -7,7 +7,7 @@
 mod load;
 mod validate;
 
-pub use load::{load_params, load_params_str, ConfigError};
+pub use load::{ConfigError, load_params, load_params_str};
 
 use serde::{Deserialize, Serialize};
 

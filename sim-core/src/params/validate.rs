@@ -152,7 +152,7 @@ impl Params {
         c.rule(
             "numerics.tick_us",
             n.tick_us.to_string(),
-            n.tick_us % n.substep_us == 0,
+            n.tick_us.is_multiple_of(n.substep_us),
             "a whole number of substeps (numerics.substep_us)",
         )?;
         let cycle_ns = 1.0e9 / s.frequency_hz;

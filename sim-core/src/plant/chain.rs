@@ -195,7 +195,8 @@ impl ChainModel {
     /// dv = (net spring force + push − W(v))/m over a run of nodes of one class.
     #[inline(always)]
     fn accelerate(&self, dv: &mut [f64], v: &[f64], cc: &ClassConstants, class: usize, push: f64) {
-        let (a, g_mf_cos, slope, inv_m) = (cc.friction[class], cc.g_mf_cos[class], cc.slope_force[class], cc.inv_mass[class]);
+        let (a, g_mf_cos, slope, inv_m) =
+            (cc.friction[class], cc.g_mf_cos[class], cc.slope_force[class], cc.inv_mass[class]);
         let (b, c, d, inv_v_eps) = (self.b, self.c, self.d, self.inv_v_eps);
         for (dv, &q) in dv.iter_mut().zip(v) {
             let aq = q.abs();

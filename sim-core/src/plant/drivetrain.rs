@@ -98,11 +98,8 @@ impl DrivetrainModel {
         let m_c = self.coupling_torque(fill, w_m, w_t);
         let twist_rate = self.twist_rate(w_t, v_sprocket);
         let m_sh = self.stiffness * xs[TWIST] + self.damping * twist_rate;
-        let d_fill = if self.delayed_fill && w_m > self.fill_threshold {
-            (1.0 - fill) / self.fill_tau
-        } else {
-            0.0
-        };
+        let d_fill =
+            if self.delayed_fill && w_m > self.fill_threshold { (1.0 - fill) / self.fill_tau } else { 0.0 };
         DrivetrainRates {
             d_state: [(motor_torque - m_c) / self.j1, (m_c - m_sh) / self.j2, twist_rate, d_fill],
             chain_force_n: self.sprocket_torque(m_sh) / self.radius,

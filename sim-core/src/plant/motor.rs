@@ -42,11 +42,11 @@ impl MotorModel {
             let lrr = Matrix2::new(l1, lr0, lr0, l2);
             let ri = lrr.try_inverse().expect("invertible rotor block");
             (
-                [[g[(0, 0)], g[(0, 1)], g[(0, 2)]], [g[(1, 0)], g[(1, 1)], g[(1, 2)]], [
-                    g[(2, 0)],
-                    g[(2, 1)],
-                    g[(2, 2)],
-                ]],
+                [
+                    [g[(0, 0)], g[(0, 1)], g[(0, 2)]],
+                    [g[(1, 0)], g[(1, 1)], g[(1, 2)]],
+                    [g[(2, 0)], g[(2, 1)], g[(2, 2)]],
+                ],
                 [[ri[(0, 0)], ri[(0, 1)]], [ri[(1, 0)], ri[(1, 1)]]],
                 [p.cage1_resistance_ohm, p.cage2_resistance_ohm],
             )
@@ -59,10 +59,8 @@ impl MotorModel {
                 [p.cage1_resistance_ohm, 0.0],
             )
         };
-        let open_stator_row = [
-            lm * rotor_inv[0][0] + lm * rotor_inv[1][0],
-            lm * rotor_inv[0][1] + lm * rotor_inv[1][1],
-        ];
+        let open_stator_row =
+            [lm * rotor_inv[0][0] + lm * rotor_inv[1][0], lm * rotor_inv[0][1] + lm * rotor_inv[1][1]];
         Self {
             gamma,
             rotor_inv,

@@ -92,7 +92,13 @@ impl ProtectionRelay {
 
     /// One substep of `h_s`: the phase RMS values, the raw phase currents, whether the drive
     /// conducts. Returns the protection that trips, with its measured value.
-    pub fn update(&mut self, h_s: f64, rms: [f64; 3], raw: [f64; 3], conducts: bool) -> Option<(TripKind, f64)> {
+    pub fn update(
+        &mut self,
+        h_s: f64,
+        rms: [f64; 3],
+        raw: [f64; 3],
+        conducts: bool,
+    ) -> Option<(TripKind, f64)> {
         let i_max = rms[0].max(rms[1]).max(rms[2]);
         let i_min = rms[0].min(rms[1]).min(rms[2]);
         // The thermal image runs (and cools) whether or not the drive conducts.
@@ -126,8 +132,11 @@ impl ProtectionRelay {
         }
         let mean = (rms[0] + rms[1] + rms[2]) / 3.0;
         let ratio = if i_max > 0.0 { (i_max - i_min) / i_max } else { 0.0 };
-        self.asymmetric_s =
-            if mean > self.asymmetry_min_a && ratio >= self.asymmetry_ratio { self.asymmetric_s + h_s } else { 0.0 };
+        self.asymmetric_s = if mean > self.asymmetry_min_a && ratio >= self.asymmetry_ratio {
+            self.asymmetric_s + h_s
+        } else {
+            0.0
+        };
         if self.asymmetric_s >= self.asymmetry_delay_s - 0.5 * h_s {
             return Some((TripKind::Asymmetry, ratio));
         }

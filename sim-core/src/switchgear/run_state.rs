@@ -83,7 +83,14 @@ mod tests {
     use super::*;
 
     fn inputs(on: bool, v: f64) -> RunInputs {
-        RunInputs { estop: false, tripped: false, commanded_on: on, commanded_conduct: on, v_n_m_s: v, v_ref_m_s: 1.2 }
+        RunInputs {
+            estop: false,
+            tripped: false,
+            commanded_on: on,
+            commanded_conduct: on,
+            v_n_m_s: v,
+            v_ref_m_s: 1.2,
+        }
     }
 
     #[test]

@@ -23,15 +23,9 @@ pub fn read_columns(path: &Path, names: &[&str]) -> Result<Table> {
         .has_headers(true)
         .from_path(path)
         .with_context(|| format!("cannot read {}", path.display()))?;
-    let headers = rdr
-        .byte_headers()
-        .with_context(|| path.display().to_string())?
-        .clone();
+    let headers = rdr.byte_headers().with_context(|| path.display().to_string())?.clone();
     let find = |name: &str| -> Result<usize> {
-        match headers
-            .iter()
-            .position(|h| trim_bytes(h) == name.as_bytes())
-        {
+        match headers.iter().position(|h| trim_bytes(h) == name.as_bytes()) {
             Some(i) => Ok(i),
             None => bail!("{}: missing column `{name}` in the header", path.display()),
         }
@@ -43,9 +37,7 @@ pub fn read_columns(path: &Path, names: &[&str]) -> Result<Table> {
     let mut cols: Vec<Vec<f64>> = vec![Vec::new(); wanted.len()];
     let mut rec = csv::ByteRecord::new();
     loop {
-        let more = rdr
-            .read_byte_record(&mut rec)
-            .with_context(|| path.display().to_string())?;
+        let more = rdr.read_byte_record(&mut rec).with_context(|| path.display().to_string())?;
         if !more {
             break;
         }
@@ -60,10 +52,7 @@ pub fn read_columns(path: &Path, names: &[&str]) -> Result<Table> {
                 )
             })?;
             if k == 0 && !v.is_finite() {
-                bail!(
-                    "{}: line {line}, column `{TIME}`: time must be a finite number",
-                    path.display()
-                );
+                bail!("{}: line {line}, column `{TIME}`: time must be a finite number", path.display());
             }
             cols[k].push(v);
         }
@@ -76,14 +65,8 @@ pub fn read_columns(path: &Path, names: &[&str]) -> Result<Table> {
 }
 
 fn trim_bytes(b: &[u8]) -> &[u8] {
-    let s = b
-        .iter()
-        .position(|c| !c.is_ascii_whitespace())
-        .unwrap_or(b.len());
-    let e = b
-        .iter()
-        .rposition(|c| !c.is_ascii_whitespace())
-        .map_or(s, |e| e + 1);
+    let s = b.iter().position(|c| !c.is_ascii_whitespace()).unwrap_or(b.len());
+    let e = b.iter().rposition(|c| !c.is_ascii_whitespace()).map_or(s, |e| e + 1);
     &b[s..e]
 }
 
@@ -128,9 +111,7 @@ pub fn decimate(t: &[f64], y: &[f64], t0: f64, t1: f64, buckets: usize) -> Vec<V
             }
             continue;
         }
-        let b = (((ti - t0) / span) * buckets as f64)
-            .floor()
-            .clamp(0.0, (buckets - 1) as f64) as usize;
+        let b = (((ti - t0) / span) * buckets as f64).floor().clamp(0.0, (buckets - 1) as f64) as usize;
         match &mut bin {
             Some((cur, lo, hi)) if *cur == b => {
                 if yi < lo.1 {
@@ -158,10 +139,7 @@ mod tests {
     use super::*;
 
     fn tmp(name: &str, text: &str) -> std::path::PathBuf {
-        let dir = std::env::temp_dir().join(format!(
-            "scraper-sim-plot-data-{}-{name}",
-            std::process::id()
-        ));
+        let dir = std::env::temp_dir().join(format!("scraper-sim-plot-data-{}-{name}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let p = dir.join("x.csv");
         std::fs::write(&p, text).unwrap();
@@ -183,10 +161,7 @@ mod tests {
 
         let bad = tmp("bad", "t_s,b\n0,1\n0.1,x1\n");
         let e = read_columns(&bad, &["b"]).unwrap_err().to_string();
-        assert!(
-            e.contains("line 3") && e.contains("`b`") && e.contains("x1"),
-            "{e}"
-        );
+        assert!(e.contains("line 3") && e.contains("`b`") && e.contains("x1"), "{e}");
         for p in [&ok, &bad] {
             let _ = std::fs::remove_dir_all(p.parent().unwrap());
         }

@@ -10,10 +10,7 @@ use std::path::Path;
 use std::sync::Once;
 
 /// The bundled font (DejaVu Sans), so figures need no system fonts.
-static FONT: &[u8] = include_bytes!(concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/assets/fonts/DejaVuSans.ttf"
-));
+static FONT: &[u8] = include_bytes!(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/fonts/DejaVuSans.ttf"));
 const FAMILY: &str = "sans-serif";
 
 /// One overlaid run.
@@ -49,11 +46,7 @@ fn register_font() -> Result<()> {
     static ONCE: Once = Once::new();
     let mut ok = true;
     ONCE.call_once(|| ok = plotters::style::register_font(FAMILY, FontStyle::Normal, FONT).is_ok());
-    if ok {
-        Ok(())
-    } else {
-        Err(anyhow!("the bundled font DejaVuSans.ttf is invalid"))
-    }
+    if ok { Ok(()) } else { Err(anyhow!("the bundled font DejaVuSans.ttf is invalid")) }
 }
 
 /// Draws `fig` into `out` as PNG or SVG.
@@ -77,11 +70,7 @@ pub fn render(fig: &Figure, out: &Path, format: Format) -> Result<()> {
 
 fn colour(fig: &Figure, i: usize) -> RGBColor {
     let faulty_before = fig.runs[..i].iter().filter(|r| !r.healthy).count();
-    if fig.runs[i].healthy {
-        HEALTHY
-    } else {
-        FAULTY[faulty_before % FAULTY.len()]
-    }
+    if fig.runs[i].healthy { HEALTHY } else { FAULTY[faulty_before % FAULTY.len()] }
 }
 
 /// Finite min/max of `v`, padded by 5 %; a flat or empty signal gets a unit-sized range.
@@ -108,16 +97,13 @@ fn draw<DB: DrawingBackend>(fig: &Figure, root: &DrawingArea<DB, Shift>) -> Resu
     let root = root.titled(&fig.title, (FAMILY, 24)).map_err(e)?;
 
     // Legend strip: entries flow left to right, wrapping to a new row when full.
-    let legend_style =
-        TextStyle::from((FAMILY, 17).into_font()).pos(Pos::new(HPos::Left, VPos::Center));
+    let legend_style = TextStyle::from((FAMILY, 17).into_font()).pos(Pos::new(HPos::Left, VPos::Center));
     let (width, _) = root.dim_in_pixel();
     let (x_start, swatch, gap, row_h) = (100i32, 34i32, 30i32, 26i32);
     let mut places = Vec::with_capacity(fig.runs.len());
     let (mut x, mut row) = (x_start, 0i32);
     for run in &fig.runs {
-        let (w, _) = root
-            .estimate_text_size(&run.label, &legend_style)
-            .map_err(e)?;
+        let (w, _) = root.estimate_text_size(&run.label, &legend_style).map_err(e)?;
         let entry = swatch + 8 + w as i32;
         if x > x_start && x + entry > width as i32 - 20 {
             x = x_start;
@@ -131,28 +117,15 @@ fn draw<DB: DrawingBackend>(fig: &Figure, root: &DrawingArea<DB, Shift>) -> Resu
     for (i, (run, &(x, row))) in fig.runs.iter().zip(&places).enumerate() {
         let y = 4 + row * row_h + row_h / 2;
         let c = colour(fig, i);
-        legend
-            .draw(&PathElement::new(
-                vec![(x, y), (x + swatch, y)],
-                c.stroke_width(3),
-            ))
-            .map_err(e)?;
-        legend
-            .draw(&Text::new(
-                run.label.clone(),
-                (x + swatch + 8, y),
-                legend_style.clone(),
-            ))
-            .map_err(e)?;
+        legend.draw(&PathElement::new(vec![(x, y), (x + swatch, y)], c.stroke_width(3))).map_err(e)?;
+        legend.draw(&Text::new(run.label.clone(), (x + swatch + 8, y), legend_style.clone())).map_err(e)?;
     }
 
     let (t0, t1) = fig
         .runs
         .iter()
         .flat_map(|r| [r.table.t[0], r.table.t[r.table.t.len() - 1]])
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-            (lo.min(v), hi.max(v))
-        });
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
     let (t0, t1) = time_range(t0, t1);
     let stroke = if fig.thick { 2 } else { 1 };
 
@@ -202,11 +175,7 @@ fn time_range(t0: f64, t1: f64) -> (f64, f64) {
         return (t0, t0 + 1.0);
     }
     let (a, b) = (t0.floor(), t1.ceil());
-    if (t0 - a) + (b - t1) <= 0.02 * (t1 - t0) {
-        (a, b)
-    } else {
-        (t0, t1)
-    }
+    if (t0 - a) + (b - t1) <= 0.02 * (t1 - t0) { (a, b) } else { (t0, t1) }
 }
 
 /// Tick labels without float noise: integers as integers, otherwise up to 3 significant decimals.
@@ -223,11 +192,7 @@ fn format_tick(v: f64) -> String {
     }
     let decimals = (3 - a.log10().floor() as i32 - 1).clamp(0, 6) as usize;
     let s = format!("{v:.decimals$}");
-    if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        s
-    }
+    if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s }
 }
 
 #[cfg(test)]
