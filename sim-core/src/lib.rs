@@ -21,6 +21,7 @@ pub mod outputs;
 pub mod params;
 pub mod plant;
 pub mod profile;
+pub mod recording;
 pub mod rms;
 pub mod scenario;
 pub mod simulation;
