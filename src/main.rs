@@ -28,6 +28,8 @@ enum Cmd {
     Motor(commands::motor::MotorArgs),
     /// Run the real-time node on the iceoryx2 bus.
     Run(commands::run::RunArgs),
+    /// Re-run a recording offline and verify it bit for bit.
+    Replay(commands::replay::ReplayArgs),
     /// Measure model step cost, real-time factor and batch throughput.
     Bench(commands::bench::BenchArgs),
 }
@@ -39,6 +41,7 @@ fn main() -> ExitCode {
         Cmd::Plot(a) => commands::plot::run(&cli.common, a),
         Cmd::Motor(a) => commands::motor::run(&cli.common, a),
         Cmd::Run(a) => commands::run::run(&cli.common, a),
+        Cmd::Replay(a) => commands::replay::run(&cli.common, a),
         Cmd::Bench(a) => commands::bench::run(&cli.common, a),
     };
     match result {

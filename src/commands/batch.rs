@@ -213,7 +213,7 @@ fn write_run(params: &Params, spec: &RunSpec, out: &Path, every: u64) -> Result<
         w.into_inner().map_err(|e| anyhow::anyhow!("cannot write {}: {}", path.display(), e.error()))?;
     Ok(RunEntry {
         file: name,
-        scenario: spec.scenario.id,
+        scenario: spec.scenario.id.to_string(),
         fault: spec.fault_label(),
         faults: spec.faults.iter().map(FaultEntry::of).collect(),
         seed: spec.seed,

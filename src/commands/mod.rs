@@ -4,4 +4,5 @@ pub mod batch;
 pub mod bench;
 pub mod motor;
 pub mod plot;
+pub mod replay;
 pub mod run;

@@ -22,7 +22,7 @@ pub struct Manifest {
 #[derive(Debug, Serialize)]
 pub struct RunEntry {
     pub file: String,
-    pub scenario: &'static str,
+    pub scenario: String,
     pub fault: String,
     pub faults: Vec<FaultEntry>,
     pub seed: u64,
