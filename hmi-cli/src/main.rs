@@ -1,18 +1,24 @@
-//! `scraper-hmi`: the operator's CLI for a running node (its commands arrive in a later step).
+//! `scraper-hmi`: the operator's CLI for a running scraper-sim node.
+//!
+//! Every command answers with the node's verdict: accepted (with the tick of effect) or rejected
+//! with a reason. Exit codes: 0 accepted, 2 bad usage or rejected, 3 no simulator on that
+//! instance (after at most `--timeout`, never a hang).
+
+mod cli;
+mod commands;
+mod monitor;
+mod output;
+mod probe;
+mod status;
+mod watch;
 
 use clap::Parser;
+use std::process::ExitCode;
 
-/// Operator HMI for a running scraper-sim node.
-#[derive(Debug, Parser)]
-#[command(name = "scraper-hmi", version)]
-struct Cli {
-    /// Instance name of the node.
-    #[arg(long, default_value = "default")]
-    instance: String,
-}
-
-fn main() -> std::process::ExitCode {
-    let cli = Cli::parse();
-    eprintln!("error: scraper-hmi has no commands yet (instance `{}`)", cli.instance);
-    std::process::ExitCode::from(2)
+fn main() -> ExitCode {
+    let cli = cli::Cli::parse();
+    match commands::run(&cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => output::fail(&cli, &e),
+    }
 }

@@ -1,0 +1,198 @@
+//! The operator commands: each builds one `HmiRequest`, sends it and reports the node's verdict.
+
+use crate::cli::{Cli, Cmd, ControlArg, FaultCmd, InjectArgs, ScenarioCmd, TimeCmd};
+use crate::output::{self, Rejected};
+use anyhow::{Context, Result, anyhow, bail};
+use bus::client::Bus;
+use bus::wire::*;
+use sim_core::fault::{CATALOGUE, FaultKind};
+use sim_core::grammar::parse_duration_ns;
+use sim_core::scenario::SCENARIOS;
+use sim_core::{ControlMode, Scenario};
+use std::time::Duration;
+
+/// The `--timeout` as a duration.
+pub fn timeout(cli: &Cli) -> Result<Duration> {
+    let ns = parse_duration_ns(&cli.timeout).map_err(|e| anyhow!("--timeout: {e}"))?;
+    Ok(Duration::from_nanos(ns.max(1_000_000)))
+}
+
+fn duration(flag: &str, s: &str) -> Result<u64> {
+    parse_duration_ns(s).map_err(|e| anyhow!("{flag}: {e}"))
+}
+
+pub fn run(cli: &Cli) -> Result<()> {
+    let timeout = timeout(cli)?;
+    match &cli.command {
+        Cmd::Status => crate::status::run(cli, timeout),
+        Cmd::Watch(a) => crate::watch::run(cli, a, timeout),
+        Cmd::Probe { samples } => crate::probe::run(cli, *samples, timeout),
+        Cmd::Monitor => crate::monitor::run(cli, timeout),
+        Cmd::Fault { action: FaultCmd::List } => {
+            list_faults(cli);
+            Ok(())
+        }
+        Cmd::Scenario { action: ScenarioCmd::List } => {
+            list_scenarios(cli);
+            Ok(())
+        }
+        cmd => {
+            let (name, req, detail) = request_for(cmd)?;
+            send(cli, &name, req, timeout, detail.as_deref())
+        }
+    }
+}
+
+/// The request for a command, with its name and a detail for the verdict line.
+fn request_for(cmd: &Cmd) -> Result<(String, HmiRequest, Option<String>)> {
+    Ok(match cmd {
+        Cmd::Start => ("start".into(), HmiRequest::start(), None),
+        Cmd::Stop => ("stop".into(), HmiRequest::stop(), None),
+        Cmd::Estop => ("estop".into(), HmiRequest::estop(), None),
+        Cmd::Reset => ("reset".into(), HmiRequest::reset(), None),
+        Cmd::Control { mode } => {
+            let m = if *mode == ControlArg::Remote { ControlMode::Remote } else { ControlMode::Local };
+            (format!("control {}", if m == ControlMode::Remote { "remote" } else { "local" }), HmiRequest::set_control_mode(m), None)
+        }
+        Cmd::Load { target, ramp } => {
+            if !target.is_finite() || !(0.0..=2.0).contains(target) {
+                bail!("load {target}: k_z must be finite and 0 ≤ k_z ≤ 2");
+            }
+            let ramp_ns = duration("--ramp", ramp)?;
+            (format!("load {target}"), HmiRequest::set_load(*target, ramp_ns), None)
+        }
+        Cmd::Fault { action: FaultCmd::Inject(a) } => inject(a)?,
+        Cmd::Fault { action: FaultCmd::Clear { fault } } => {
+            let kind = if fault.eq_ignore_ascii_case("all") { None } else { Some(parse_kind(fault)?) };
+            (format!("fault clear {fault}"), HmiRequest::clear_fault(kind), None)
+        }
+        Cmd::Time { mode } => time(mode)?,
+        Cmd::Scenario { action: ScenarioCmd::Run { scenario } } => {
+            let s: Scenario = scenario.parse().map_err(anyhow::Error::msg)?;
+            let index = SCENARIOS.iter().position(|x| x.id == s.id).expect("from the table") as u64 + 1;
+            let mut r = HmiRequest { kind: HMI_PLAY_SCENARIO, ..Default::default() };
+            r.u64_args[0] = index;
+            (format!("scenario run {}", s.id), r, Some(s.name.to_string()))
+        }
+        Cmd::Status | Cmd::Watch(_) | Cmd::Probe { .. } | Cmd::Monitor | Cmd::Fault { action: FaultCmd::List } => {
+            unreachable!("handled without a request")
+        }
+        Cmd::Scenario { action: ScenarioCmd::List } => unreachable!("handled without a request"),
+    })
+}
+
+fn parse_kind(s: &str) -> Result<FaultKind> {
+    s.parse::<FaultKind>().map_err(anyhow::Error::msg)
+}
+
+fn inject(a: &InjectArgs) -> Result<(String, HmiRequest, Option<String>)> {
+    let kind = parse_kind(&a.fault)?;
+    let info = kind.info();
+    if let Some(m) = a.magnitude {
+        let (lo, hi) = info.magnitude_range;
+        if !m.is_finite() || m < lo || m > hi {
+            bail!("--magnitude {m}: {} allows {lo} ≤ x ≤ {hi} ({})", info.id, info.magnitude_unit);
+        }
+    }
+    let duration_ns = a.for_.as_deref().map(|s| duration("--for", s)).transpose()?.unwrap_or(0);
+    let mut r = HmiRequest::inject_fault(kind, a.magnitude, 0, duration_ns);
+    match (&a.at, &a.in_) {
+        (Some(at), _) => {
+            r.u64_args[1] = duration("--at", at)?;
+            r.flags |= HMI_FLAG_ABSOLUTE_ONSET;
+        }
+        (None, Some(delay)) => r.u64_args[1] = duration("--in", delay)?,
+        (None, None) => {}
+    }
+    if let Some(ramp) = &a.ramp {
+        r.u64_args[3] = duration("--ramp", ramp)?;
+    }
+    if let Some(drives) = &a.drives {
+        let mut mask = 0u32;
+        for d in drives.split(',') {
+            let d: u32 = d.trim().parse().ok().filter(|d| *d < 3).ok_or_else(|| anyhow!("--drives {drives}: drives are 0, 1 (main) and 2 (auxiliary)"))?;
+            mask |= 1 << d;
+        }
+        r.flags |= mask << 8;
+    }
+    Ok((format!("fault inject {}", info.id), r, Some(info.name.to_string())))
+}
+
+fn time(mode: &TimeCmd) -> Result<(String, HmiRequest, Option<String>)> {
+    let mut r = HmiRequest { kind: HMI_SET_TIME_MODE, ..Default::default() };
+    let name = match mode {
+        TimeCmd::Realtime { speed } => {
+            if !speed.is_finite() || *speed <= 0.0 || *speed > 1000.0 {
+                bail!("--speed {speed}: allowed 0 < k ≤ 1000");
+            }
+            r.u64_args[0] = TIME_REALTIME.into();
+            r.f64_args[0] = *speed;
+            format!("time realtime ×{speed}")
+        }
+        TimeCmd::Afap => {
+            r.u64_args[0] = TIME_AFAP.into();
+            "time afap".into()
+        }
+        TimeCmd::Lockstep => {
+            r.u64_args[0] = TIME_LOCKSTEP.into();
+            "time lockstep".into()
+        }
+        TimeCmd::Pause => {
+            r.u64_args[0] = TIME_PAUSED.into();
+            "time pause".into()
+        }
+        TimeCmd::Resume => {
+            r.u64_args[0] = TIME_RESUME.into();
+            "time resume".into()
+        }
+        TimeCmd::Step { ticks } => {
+            r.kind = HMI_STEP;
+            r.u64_args[0] = *ticks;
+            format!("time step {ticks}")
+        }
+    };
+    Ok((name, r, None))
+}
+
+/// Sends a request and reports the verdict: Ok when accepted, [`Rejected`] when not.
+pub fn send(cli: &Cli, name: &str, req: HmiRequest, timeout: Duration, detail: Option<&str>) -> Result<()> {
+    let bus = Bus::open(&cli.instance)?;
+    let mut hmi = bus.hmi()?;
+    let reply = hmi.request(req, timeout).with_context(|| name.to_string())?;
+    if reply.accepted == 1 {
+        output::accepted(cli, name, reply.tick, detail);
+        Ok(())
+    } else {
+        Err(Rejected { command: name.into(), reason: reply.reason_text(), code: reply.reason_code, tick: reply.tick }.into())
+    }
+}
+
+fn list_faults(cli: &Cli) {
+    if cli.json {
+        let v: Vec<_> = CATALOGUE
+            .iter()
+            .map(|f| serde_json::json!({"id": f.id, "name": f.name, "unit": f.magnitude_unit,
+                "default_magnitude": f.default_magnitude, "range": [f.magnitude_range.0, f.magnitude_range.1]}))
+            .collect();
+        println!("{}", serde_json::Value::Array(v));
+        return;
+    }
+    println!("{:<4} {:<50} {:>9}  unit (allowed)", "id", "fault", "default");
+    for f in &CATALOGUE {
+        println!(
+            "{:<4} {:<50} {:>9}  {} ({} … {})",
+            f.id, f.name, f.default_magnitude, f.magnitude_unit, f.magnitude_range.0, f.magnitude_range.1
+        );
+    }
+}
+
+fn list_scenarios(cli: &Cli) {
+    if cli.json {
+        let v: Vec<_> = SCENARIOS.iter().map(|s| serde_json::json!({"id": s.id, "name": s.name})).collect();
+        println!("{}", serde_json::Value::Array(v));
+        return;
+    }
+    for s in &SCENARIOS {
+        println!("{}  {}", s.id, s.name);
+    }
+}
