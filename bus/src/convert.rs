@@ -9,22 +9,49 @@ use sim_core::fault::{ALL_DRIVES, FaultKind, FaultSpec, FaultTable};
 use sim_core::outputs::{OperatorCommand, Outputs};
 use sim_core::params::StartOrder;
 use sim_core::profile::Activation;
+use sim_core::scenario::SCENARIOS;
 use sim_core::simulation::{MAX_LOAD, MAX_RAMP_NS};
 
 /// Why a wire value was not turned into a command.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum WireError {
     /// A per-drive byte other than 0 or 1.
-    InvalidSwitch { field: &'static str, drive: usize, value: u8 },
-    NonFinite { field: &'static str },
-    OutOfRange { field: &'static str, value: f64, min: f64, max: f64 },
-    UnknownRequest { kind: u32 },
-    UnknownFault { code: u64 },
-    UnknownStartOrder { code: u64 },
-    UnknownControlMode { code: u64 },
-    InvalidDriveMask { mask: u32 },
+    InvalidSwitch {
+        field: &'static str,
+        drive: usize,
+        value: u8,
+    },
+    NonFinite {
+        field: &'static str,
+    },
+    OutOfRange {
+        field: &'static str,
+        value: f64,
+        min: f64,
+        max: f64,
+    },
+    UnknownRequest {
+        kind: u32,
+    },
+    UnknownFault {
+        code: u64,
+    },
+    UnknownStartOrder {
+        code: u64,
+    },
+    UnknownControlMode {
+        code: u64,
+    },
+    UnknownScenario {
+        code: u64,
+    },
+    InvalidDriveMask {
+        mask: u32,
+    },
     /// A request kind that a later step implements.
-    NotSupported { what: &'static str },
+    NotSupported {
+        what: &'static str,
+    },
 }
 
 impl WireError {
@@ -50,7 +77,10 @@ impl fmt::Display for WireError {
             Self::UnknownRequest { kind } => write!(f, "unknown request kind {kind}"),
             Self::UnknownFault { code } => write!(f, "unknown fault code {code}: allowed 1 (U1) … 8 (PL)"),
             Self::UnknownStartOrder { code } => write!(f, "unknown start order {code}: allowed 0, 1, 2"),
-            Self::UnknownControlMode { code } => write!(f, "unknown control mode {code}: allowed 0 local, 1 remote"),
+            Self::UnknownControlMode { code } => {
+                write!(f, "unknown control mode {code}: allowed 0 local, 1 remote")
+            }
+            Self::UnknownScenario { code } => write!(f, "unknown scenario {code}: allowed 1 (S1) … 8 (S8)"),
             Self::InvalidDriveMask { mask } => write!(f, "drive mask {mask:#b} names no valid drive"),
             Self::NotSupported { what } => write!(f, "{what} is not supported by this node yet"),
         }
@@ -106,15 +136,29 @@ fn in_range(field: &'static str, v: f64, min: f64, max: f64) -> Result<f64, Wire
 }
 
 fn ns_in_range(field: &'static str, v: u64, max: u64) -> Result<u64, WireError> {
-    if v <= max { Ok(v) } else { Err(WireError::OutOfRange { field, value: v as f64, min: 0.0, max: max as f64 }) }
+    if v <= max {
+        Ok(v)
+    } else {
+        Err(WireError::OutOfRange { field, value: v as f64, min: 0.0, max: max as f64 })
+    }
 }
 
 /// Longest onset delay or fault duration an HMI request may ask for: 11 days.
 pub const MAX_FAULT_TIME_NS: u64 = 1_000_000_000_000_000;
 
-/// What an HMI request asks the model to do, taking effect at sim time `now_ns`. `Ok(None)` for
-/// a request that is no command (a ping).
-pub fn hmi_command(r: &HmiRequest, now_ns: u64) -> Result<Option<Command>, WireError> {
+/// What an operator request asks of the node.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum HmiAction {
+    /// A command for the model.
+    Command(Command),
+    /// Nothing: answered with the current tick.
+    Ping,
+    /// Play the scenario `SCENARIOS[index]` from the tick of effect.
+    PlayScenario(usize),
+}
+
+/// What an HMI request asks for, taking effect at sim time `now_ns`; validated.
+pub fn hmi_action(r: &HmiRequest, now_ns: u64) -> Result<HmiAction, WireError> {
     let a = &r.u64_args;
     let cmd = match r.kind {
         HMI_START => Command::Start {
@@ -139,13 +183,20 @@ pub fn hmi_command(r: &HmiRequest, now_ns: u64) -> Result<Option<Command>, WireE
             1 => ControlMode::Remote,
             code => return Err(WireError::UnknownControlMode { code }),
         }),
-        HMI_PING => return Ok(None),
+        HMI_PING => return Ok(HmiAction::Ping),
+        HMI_PLAY_SCENARIO => {
+            let n = usize::try_from(a[0]).unwrap_or(usize::MAX);
+            if n == 0 || n > SCENARIOS.len() {
+                return Err(WireError::UnknownScenario { code: a[0] });
+            }
+            return Ok(HmiAction::PlayScenario(n - 1));
+        }
         HMI_SET_TIME_MODE => return Err(WireError::NotSupported { what: "changing the time mode" }),
         HMI_STEP => return Err(WireError::NotSupported { what: "stepping" }),
         HMI_SNAPSHOT => return Err(WireError::NotSupported { what: "a snapshot" }),
         kind => return Err(WireError::UnknownRequest { kind }),
     };
-    Ok(Some(cmd))
+    Ok(HmiAction::Command(cmd))
 }
 
 fn fault_spec(r: &HmiRequest, now_ns: u64) -> Result<FaultSpec, WireError> {
@@ -157,7 +208,7 @@ fn fault_spec(r: &HmiRequest, now_ns: u64) -> Result<FaultSpec, WireError> {
         let (lo, hi) = info.magnitude_range;
         in_range("fault magnitude", r.f64_args[0], lo, hi)?
     };
-    let delay = ns_in_range("fault onset delay (ns)", r.u64_args[1], MAX_FAULT_TIME_NS)?;
+    let onset = ns_in_range("fault onset (ns)", r.u64_args[1], MAX_FAULT_TIME_NS)?;
     let duration = ns_in_range("fault duration (ns)", r.u64_args[2], MAX_FAULT_TIME_NS)?;
     let ramp_ns = ns_in_range("fault ramp (ns)", r.u64_args[3], MAX_FAULT_TIME_NS)?;
     let mask = (r.flags >> 8) & 0xff;
@@ -166,9 +217,10 @@ fn fault_spec(r: &HmiRequest, now_ns: u64) -> Result<FaultSpec, WireError> {
         m if m <= u32::from(ALL_DRIVES) => m as u8,
         m => return Err(WireError::InvalidDriveMask { mask: m }),
     };
-    let onset_ns = now_ns + delay;
+    let onset_ns = if r.flags & HMI_FLAG_ABSOLUTE_ONSET != 0 { onset } else { now_ns + onset };
     let end_ns = if duration == 0 { u64::MAX } else { onset_ns + duration };
-    let spec = FaultSpec { kind, activation: Activation { onset_ns, end_ns, ramp_ns }, magnitude, drive_mask };
+    let spec =
+        FaultSpec { kind, activation: Activation { onset_ns, end_ns, ramp_ns }, magnitude, drive_mask };
     Ok(spec)
 }
 
@@ -418,7 +470,13 @@ impl ControlCommand {
     /// Every drive with the same control voltage and contactor request.
     pub fn all(for_tick: u64, heartbeat: u64, on: bool) -> Self {
         let v = u8::from(on);
-        Self { for_tick, heartbeat, control_voltage: [v; DRIVES], contactor: [v; DRIVES], ..Default::default() }
+        Self {
+            for_tick,
+            heartbeat,
+            control_voltage: [v; DRIVES],
+            contactor: [v; DRIVES],
+            ..Default::default()
+        }
     }
 }
 
@@ -440,27 +498,39 @@ mod tests {
 
     #[test]
     fn hmi_requests_reject_bad_values() {
-        assert!(matches!(hmi_command(&HmiRequest::start(), 0), Ok(Some(Command::Start { order: None }))));
-        assert!(matches!(hmi_command(&HmiRequest::ping(), 0), Ok(None)));
+        assert!(matches!(
+            hmi_action(&HmiRequest::start(), 0),
+            Ok(HmiAction::Command(Command::Start { order: None }))
+        ));
+        assert!(matches!(hmi_action(&HmiRequest::ping(), 0), Ok(HmiAction::Ping)));
+        let mut play = HmiRequest { kind: HMI_PLAY_SCENARIO, ..Default::default() };
+        play.u64_args[0] = 4;
+        assert_eq!(hmi_action(&play, 0), Ok(HmiAction::PlayScenario(3)));
+        play.u64_args[0] = 9;
+        assert!(matches!(hmi_action(&play, 0), Err(WireError::UnknownScenario { code: 9 })));
         for bad in [f64::NAN, f64::INFINITY, -0.5, 2.5] {
-            let e = hmi_command(&HmiRequest::set_load(bad, 0), 0).unwrap_err();
+            let e = hmi_action(&HmiRequest::set_load(bad, 0), 0).unwrap_err();
             assert_eq!(e.code(), REASON_INVALID, "{bad}");
         }
         let mut r = HmiRequest::inject_fault(FaultKind::LowerGutterDust, Some(f64::NAN), 0, 0);
-        assert!(matches!(hmi_command(&r, 0), Err(WireError::NonFinite { .. })));
+        assert!(matches!(hmi_action(&r, 0), Err(WireError::NonFinite { .. })));
         r.u64_args[0] = 99;
-        assert!(matches!(hmi_command(&r, 0), Err(WireError::UnknownFault { code: 99 })));
+        assert!(matches!(hmi_action(&r, 0), Err(WireError::UnknownFault { code: 99 })));
         let r = HmiRequest { kind: 77, ..Default::default() };
-        assert!(matches!(hmi_command(&r, 0), Err(WireError::UnknownRequest { kind: 77 })));
+        assert!(matches!(hmi_action(&r, 0), Err(WireError::UnknownRequest { kind: 77 })));
         let r = HmiRequest { kind: HMI_STEP, ..Default::default() };
-        assert_eq!(hmi_command(&r, 0).unwrap_err().code(), REASON_NOT_SUPPORTED);
+        assert_eq!(hmi_action(&r, 0).unwrap_err().code(), REASON_NOT_SUPPORTED);
     }
 
     #[test]
     fn fault_injection_is_relative_to_the_tick_of_effect() {
         let r = HmiRequest::inject_fault(FaultKind::VnTransducer, None, 500, 1000);
-        let Ok(Some(Command::InjectFault(s))) = hmi_command(&r, 2_000) else { panic!() };
+        let Ok(HmiAction::Command(Command::InjectFault(s))) = hmi_action(&r, 2_000) else { panic!() };
         assert_eq!((s.activation.onset_ns, s.activation.end_ns), (2_500, 3_500));
+        let mut abs = r;
+        abs.flags |= HMI_FLAG_ABSOLUTE_ONSET;
+        let Ok(HmiAction::Command(Command::InjectFault(s))) = hmi_action(&abs, 2_000) else { panic!() };
+        assert_eq!((s.activation.onset_ns, s.activation.end_ns), (500, 1_500));
         assert_eq!(s.magnitude, FaultKind::VnTransducer.info().default_magnitude);
         assert!(s.validate().is_ok());
     }

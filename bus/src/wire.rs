@@ -264,7 +264,14 @@ pub struct HmiRequest {
 
 impl Default for HmiRequest {
     fn default() -> Self {
-        Self { request_id: 0, kind: 0, flags: 0, f64_args: [0.0; 4], u64_args: [0; 4], text: [0; HMI_TEXT_LEN] }
+        Self {
+            request_id: 0,
+            kind: 0,
+            flags: 0,
+            f64_args: [0.0; 4],
+            u64_args: [0; 4],
+            text: [0; HMI_TEXT_LEN],
+        }
     }
 }
 
@@ -288,7 +295,15 @@ pub struct HmiReply {
 
 impl Default for HmiReply {
     fn default() -> Self {
-        Self { request_id: 0, tick: 0, accepted: 0, _pad: [0; 3], reason_code: 0, value: 0.0, reason: [0; REASON_LEN] }
+        Self {
+            request_id: 0,
+            tick: 0,
+            accepted: 0,
+            _pad: [0; 3],
+            reason_code: 0,
+            value: 0.0,
+            reason: [0; REASON_LEN],
+        }
     }
 }
 
@@ -309,6 +324,8 @@ pub const TIME_REALTIME: u8 = 0;
 pub const TIME_AFAP: u8 = 1;
 pub const TIME_PAUSED: u8 = 2;
 pub const TIME_LOCKSTEP: u8 = 3;
+/// [`HMI_SET_TIME_MODE`] argument only: leave `paused` for the mode before it.
+pub const TIME_RESUME: u8 = 4;
 
 // HMI request kinds.
 /// Start; `u64_args[0]`: start order 0 = configured, 1 = auxiliary first, 2 = all at once.
@@ -319,7 +336,8 @@ pub const HMI_RESET: u32 = 4;
 /// Ramp k_z: `f64_args[0]` target (0 ≤ k_z ≤ 2), `u64_args[0]` ramp time, ns.
 pub const HMI_SET_LOAD: u32 = 5;
 /// Inject a fault: `u64_args[0]` kind code (1 = U1 … 8 = PL), `f64_args[0]` magnitude (unless
-/// flag [`HMI_FLAG_DEFAULT_MAGNITUDE`]), `u64_args[1]` onset delay after the tick of effect (ns),
+/// flag [`HMI_FLAG_DEFAULT_MAGNITUDE`]), `u64_args[1]` onset delay after the tick of effect (ns;
+/// absolute sim time with flag [`HMI_FLAG_ABSOLUTE_ONSET`]),
 /// `u64_args[2]` duration (ns, 0 = until cleared), `u64_args[3]` ramp (ns, 0 = abrupt),
 /// flags bits 8–10 drive mask of a phase fault (0 = every drive).
 pub const HMI_INJECT_FAULT: u32 = 6;
@@ -335,9 +353,14 @@ pub const HMI_SET_TIME_MODE: u32 = 10;
 pub const HMI_STEP: u32 = 11;
 /// Write a snapshot to the path in `text` (not supported yet).
 pub const HMI_SNAPSHOT: u32 = 12;
+/// Play a scenario's timeline (Table 4) from the tick of effect: `u64_args[0]` its number,
+/// 1 = S1 … 8 = S8. A new one replaces the one playing.
+pub const HMI_PLAY_SCENARIO: u32 = 13;
 
 /// [`HMI_INJECT_FAULT`]: use the catalogue's default magnitude.
 pub const HMI_FLAG_DEFAULT_MAGNITUDE: u32 = 1;
+/// [`HMI_INJECT_FAULT`]: `u64_args[1]` is the onset as absolute sim time (ns), not a delay.
+pub const HMI_FLAG_ABSOLUTE_ONSET: u32 = 2;
 
 // Reason codes of the bus (the model's refusals use `Refusal::code`, 1–11).
 /// A value out of range, non-finite or unknown.

@@ -1,12 +1,271 @@
-//! `scraper-sim run`: the real-time node (to be filled).
+//! `scraper-sim run`: the real-time node on the iceoryx2 bus (DESIGN.md "Bus contract", "Time").
+//! Prints how the real-time requests went on start (stderr) and the loop health on exit
+//! (stdout, or JSON with `--json`).
 
 use crate::common::CommonArgs;
-use anyhow::Result;
-use clap::Args;
+use anyhow::{Context, Result, bail};
+use bus::health::Stats;
+use bus::node::{self, NodeOptions, NodeReport, Ready, StopReason, TimeMode};
+use bus::rt::{Grant, RtRequest};
+use clap::{Args, ValueEnum};
+use sim_core::command::{Command, ControlMode};
+use sim_core::scenario::TimedCommand;
+use sim_core::{Scenario, fault, grammar};
 
 #[derive(Debug, Args)]
-pub struct RunArgs {}
+pub struct RunArgs {
+    /// Instance name: the services are `scraper/<instance>/…`.
+    #[arg(long, default_value = bus::services::DEFAULT_INSTANCE)]
+    pub instance: String,
+    /// Time mode.
+    #[arg(long, value_enum, default_value = "realtime")]
+    pub time: TimeArg,
+    /// Speed factor of `realtime` (sim seconds per wall second).
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
+    /// Control authority: the built-in sequencer (`local`) or an external controller (`remote`).
+    #[arg(long, value_enum, default_value = "local")]
+    pub control: ControlArg,
+    /// Play a scenario's timeline (S1 … S8) from tick 0.
+    #[arg(long)]
+    pub scenario: Option<String>,
+    /// Inject a fault: `U2`, `U2@12.5s` (onset), `U2+U6` (repeatable).
+    #[arg(long = "fault", value_name = "FAULT")]
+    pub faults: Vec<String>,
+    /// Stop after this much sim time (`60s`, `2m`); default: until Ctrl-C or SIGTERM.
+    #[arg(long)]
+    pub duration: Option<String>,
+    /// Seed of the transducer noise.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Control tick in µs (overrides the config's `numerics.tick_us`).
+    #[arg(long, value_name = "US")]
+    pub tick_us: Option<u32>,
+    /// Real-time requests: `auto` tries SCHED_FIFO, mlockall and a pinned core (not with `--time
+    /// afap`, where FIFO would starve a core); `off` asks none.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub rt: RtArg,
+    /// SCHED_FIFO priority with `--rt auto`.
+    #[arg(long, default_value_t = 80, value_parser = clap::value_parser!(i32).range(1..=99))]
+    pub priority: i32,
+    /// CPU to pin the loop to with `--rt auto` (default: the last one).
+    #[arg(long)]
+    pub cpu: Option<usize>,
+    /// Remote controller watchdog (wall time), e.g. `100ms`.
+    #[arg(long, default_value = "100ms")]
+    pub watchdog: String,
+    /// Wait for this many `samples` subscribers before tick 0 (recorders that must see it).
+    #[arg(long, default_value_t = 0)]
+    pub wait_subscribers: usize,
+    /// Print the exit report as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
 
-pub fn run(_common: &CommonArgs, _args: &RunArgs) -> Result<()> {
-    anyhow::bail!("not yet")
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TimeArg {
+    Realtime,
+    Afap,
+    Lockstep,
+    Paused,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ControlArg {
+    Local,
+    Remote,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum RtArg {
+    Auto,
+    Off,
+}
+
+pub fn run(common: &CommonArgs, args: &RunArgs) -> Result<()> {
+    let mut common = common.clone();
+    if let Some(us) = args.tick_us {
+        common.overrides.push(format!("numerics.tick_us={us}"));
+    }
+    let params = common.params()?;
+    let opts = options(args, params.tick_ns())?;
+    let json = args.json;
+    let report = node::run(params, &opts, |ready| announce(&opts, ready))?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&report_json(&report))?);
+    } else {
+        print_report(&report);
+    }
+    Ok(())
+}
+
+/// The node's options from the command line.
+fn options(args: &RunArgs, tick_ns: u64) -> Result<NodeOptions> {
+    let mut o = NodeOptions::new(&args.instance);
+    o.time = match args.time {
+        TimeArg::Realtime => TimeMode::Realtime { speed: args.speed },
+        TimeArg::Afap => TimeMode::Afap,
+        TimeArg::Lockstep => {
+            bail!("--time lockstep is not supported yet (a later step); use realtime or afap")
+        }
+        TimeArg::Paused => bail!("--time paused is not supported yet (a later step); use realtime or afap"),
+    };
+    o.control = match args.control {
+        ControlArg::Local => ControlMode::Local,
+        ControlArg::Remote => ControlMode::Remote,
+    };
+    o.seed = args.seed;
+    if let Some(d) = &args.duration {
+        let ns = grammar::parse_duration_ns(d).map_err(anyhow::Error::msg).context("--duration")?;
+        o.ticks = Some(ns.div_ceil(tick_ns));
+    }
+    if let Some(s) = &args.scenario {
+        let s: Scenario = s.parse().map_err(anyhow::Error::msg).context("--scenario")?;
+        o.timeline = s.timeline(tick_ns);
+    }
+    for f in &args.faults {
+        for spec in fault::parse_fault_arg(f).map_err(anyhow::Error::msg).context("--fault")? {
+            spec.validate().map_err(anyhow::Error::msg).context("--fault")?;
+            o.timeline.push(TimedCommand { tick: 0, command: Command::InjectFault(spec) });
+        }
+    }
+    o.rt = match args.rt {
+        RtArg::Off => RtRequest::NONE,
+        // FIFO only pays off where the loop sleeps; as fast as possible it would starve a core.
+        RtArg::Auto if args.time == TimeArg::Afap => RtRequest::NONE,
+        RtArg::Auto => RtRequest {
+            fifo_priority: Some(args.priority),
+            lock_memory: true,
+            cpu: Some(args.cpu.unwrap_or(usize::MAX)),
+        },
+    };
+    o.watchdog_ns =
+        grammar::parse_duration_ns(&args.watchdog).map_err(anyhow::Error::msg).context("--watchdog")?;
+    o.wait_subscribers = args.wait_subscribers;
+    o.quiet = args.json;
+    Ok(o)
+}
+
+/// One line on stderr when the loop starts; one clear warning when a real-time request was refused.
+fn announce(opts: &NodeOptions, ready: &Ready) {
+    let time = match opts.time {
+        TimeMode::Realtime { speed: 1.0 } => "realtime".to_owned(),
+        TimeMode::Realtime { speed } => format!("realtime ×{speed}"),
+        TimeMode::Afap => "afap".to_owned(),
+    };
+    let control = match opts.control {
+        ControlMode::Local => "local",
+        ControlMode::Remote => "remote",
+    };
+    eprintln!(
+        "node `{}`: {time}, tick {} µs, {control} control, seed {}{}",
+        opts.instance,
+        ready.tick_ns / 1000,
+        opts.seed,
+        if ready.dead_nodes_cleaned > 0 {
+            format!(", cleaned the stale resources of {} dead node(s)", ready.dead_nodes_cleaned)
+        } else {
+            String::new()
+        }
+    );
+    if ready.rt.any_refused() {
+        eprintln!(
+            "warning: real-time requests refused, running on without them: {} (grant CAP_SYS_NICE and CAP_IPC_LOCK, or run as root; --rt off silences this)",
+            ready.rt
+        );
+    } else if opts.rt.fifo_priority.is_some() {
+        eprintln!("real-time: {}", ready.rt);
+    }
+}
+
+fn us(ns: u64) -> f64 {
+    ns as f64 / 1000.0
+}
+
+fn print_report(r: &NodeReport) {
+    let stop = match r.stop {
+        StopReason::Duration => "duration reached",
+        StopReason::Signal => "stopped by signal",
+    };
+    println!(
+        "node `{}`: {} ticks ({:.3} s sim time in {:.3} s wall), {stop}",
+        r.instance,
+        r.ticks,
+        r.sim_time_ns as f64 / 1e9,
+        r.wall_ns as f64 / 1e9
+    );
+    let line = |name: &str, s: &Stats| {
+        println!(
+            "  {name:<9} p50 {:>9.1} µs  p99 {:>9.1} µs  p99.9 {:>9.1} µs  max {:>9.1} µs",
+            us(s.p50),
+            us(s.p99),
+            us(s.p999),
+            us(s.max)
+        );
+    };
+    line("lateness", &r.health.lateness);
+    line("compute", &r.health.compute);
+    line("cycle", &r.health.cycle);
+    let pct =
+        if r.ticks + r.misses > 0 { 100.0 * r.misses as f64 / (r.ticks + r.misses) as f64 } else { 0.0 };
+    println!(
+        "  misses {} ({pct:.3} %), longest run {}, overruns {}, dropped health records {}",
+        r.misses, r.longest_miss_run, r.overruns, r.dropped_records
+    );
+    println!(
+        "  CPU {:.1} % of one core, rejected controller commands {}, publish failures {}",
+        cpu_percent(r),
+        r.rejected_commands,
+        r.publish_failures
+    );
+    println!("  {}", r.rt);
+}
+
+fn cpu_percent(r: &NodeReport) -> f64 {
+    if r.wall_ns == 0 { 0.0 } else { 100.0 * r.cpu_ns as f64 / r.wall_ns as f64 }
+}
+
+fn stats_json(s: &Stats) -> serde_json::Value {
+    serde_json::json!({ "p50_ns": s.p50, "p99_ns": s.p99, "p999_ns": s.p999, "max_ns": s.max, "mean_ns": s.mean, "count": s.count })
+}
+
+fn grant_json(g: Grant) -> serde_json::Value {
+    match g {
+        Grant::NotAsked => "not_asked".into(),
+        Grant::Granted => "granted".into(),
+        Grant::Refused(e) => format!("refused: {}", std::io::Error::from_raw_os_error(e)).into(),
+    }
+}
+
+fn report_json(r: &NodeReport) -> serde_json::Value {
+    serde_json::json!({
+        "instance": r.instance,
+        "ticks": r.ticks,
+        "tick_ns": r.tick_ns,
+        "sim_time_ns": r.sim_time_ns,
+        "wall_ns": r.wall_ns,
+        "cpu_ns": r.cpu_ns,
+        "cpu_percent": cpu_percent(r),
+        "stop": match r.stop { StopReason::Duration => "duration", StopReason::Signal => "signal" },
+        "lateness": stats_json(&r.health.lateness),
+        "compute": stats_json(&r.health.compute),
+        "cycle": stats_json(&r.health.cycle),
+        "misses": r.misses,
+        "longest_miss_run": r.longest_miss_run,
+        "overruns": r.overruns,
+        "dropped_records": r.dropped_records,
+        "rejected_commands": r.rejected_commands,
+        "publish_failures": r.publish_failures,
+        "events": r.events,
+        "hmi_requests": r.hmi_requests,
+        "dead_nodes_cleaned": r.dead_nodes_cleaned,
+        "rt": {
+            "fifo": grant_json(r.rt.fifo),
+            "fifo_priority": r.rt.fifo_priority,
+            "mlock": grant_json(r.rt.mlock),
+            "affinity": grant_json(r.rt.affinity),
+            "cpu": r.rt.cpu,
+            "timer_slack": grant_json(r.rt.slack),
+        },
+    })
 }

@@ -177,6 +177,7 @@ fn constants() -> Vec<(&'static str, u64)> {
         ("TIME_AFAP", TIME_AFAP.into()),
         ("TIME_PAUSED", TIME_PAUSED.into()),
         ("TIME_LOCKSTEP", TIME_LOCKSTEP.into()),
+        ("TIME_RESUME", TIME_RESUME.into()),
         ("HMI_START", HMI_START.into()),
         ("HMI_STOP", HMI_STOP.into()),
         ("HMI_ESTOP", HMI_ESTOP.into()),
@@ -189,7 +190,9 @@ fn constants() -> Vec<(&'static str, u64)> {
         ("HMI_SET_TIME_MODE", HMI_SET_TIME_MODE.into()),
         ("HMI_STEP", HMI_STEP.into()),
         ("HMI_SNAPSHOT", HMI_SNAPSHOT.into()),
+        ("HMI_PLAY_SCENARIO", HMI_PLAY_SCENARIO.into()),
         ("HMI_FLAG_DEFAULT_MAGNITUDE", HMI_FLAG_DEFAULT_MAGNITUDE.into()),
+        ("HMI_FLAG_ABSOLUTE_ONSET", HMI_FLAG_ABSOLUTE_ONSET.into()),
         ("REASON_INVALID", REASON_INVALID.into()),
         ("REASON_NOT_SUPPORTED", REASON_NOT_SUPPORTED.into()),
         ("REASON_PAST_TICK", REASON_PAST_TICK.into()),
@@ -220,11 +223,11 @@ fn constants() -> Vec<(&'static str, u64)> {
 /// [{name, type, offset, size}]}], "constants": {…}}`.
 fn layout_json(types: &[TypeLayout]) -> String {
     let mut s = String::new();
-    let _ = write!(s, "{{\n  \"wire_version\": {WIRE_VERSION},\n  \"types\": [\n");
+    let _ = writeln!(s, "{{\n  \"wire_version\": {WIRE_VERSION},\n  \"types\": [");
     for (i, t) in types.iter().enumerate() {
-        let _ = write!(
+        let _ = writeln!(
             s,
-            "    {{\"name\": \"{}\", \"type_name\": \"{}\", \"size\": {}, \"align\": {}, \"fields\": [\n",
+            "    {{\"name\": \"{}\", \"type_name\": \"{}\", \"size\": {}, \"align\": {}, \"fields\": [",
             t.name, t.type_name, t.size, t.align
         );
         for (j, f) in t.fields.iter().enumerate() {

@@ -1,0 +1,119 @@
+//! The node's loop thread allocates nothing of its own: a counting global allocator watches it
+//! through 5000 ticks of a loaded, faulted scenario while a peer subscribes, streams controller
+//! commands and sends operator requests.
+//!
+//! iceoryx2 0.10 itself allocates one small reference count per loan (each publish of a sample,
+//! truth, status or event, and each reply), one per request received and about one more per
+//! request for its connection bookkeeping, plus a few when a port connects; the bound below
+//! allows those. One allocation per tick of the node's own
+//! would add 5000 and fail it.
+
+use bus::client::Bus;
+use bus::node::{self, LoopEdge, NodeOptions, TimeMode};
+use bus::rt::RtRequest;
+use bus::wire::{ControlCommand, FOR_NEXT_TICK, HmiRequest};
+use sim_core::command::Command;
+use sim_core::fault::{FaultKind, FaultSpec};
+use sim_core::scenario::TimedCommand;
+use sim_core::{Params, Scenario};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::Duration;
+
+struct Counting;
+
+thread_local! {
+    static ARMED: Cell<bool> = const { Cell::new(false) };
+}
+static LOOP_ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if ARMED.try_with(Cell::get).unwrap_or(false) {
+            LOOP_ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn edge(e: LoopEdge) {
+    let _ = ARMED.try_with(|a| a.set(e == LoopEdge::Start));
+}
+
+/// Subscribes, streams controller commands and sends requests until `done`; returns the
+/// number of samples received.
+fn peer(instance: String, done: Arc<AtomicBool>) -> usize {
+    let (bus, samples) = loop {
+        if let Ok(bus) = Bus::open(&instance)
+            && bus.ticks().is_ok()
+            && let Ok(s) = bus.samples(8192)
+        {
+            break (bus, s);
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    let ctl = bus.controller().unwrap();
+    let mut hmi = bus.hmi().unwrap();
+    let mut got = Vec::new();
+    let mut heartbeat = 0;
+    while !done.load(Ordering::Relaxed) {
+        samples.drain_into(&mut got).unwrap();
+        heartbeat += 1;
+        // Local control: the model refuses these, which must not allocate either.
+        ctl.send(ControlCommand::all(FOR_NEXT_TICK, heartbeat, true)).unwrap();
+        let _ = hmi.request(HmiRequest::set_load(0.5, 1_000_000), Duration::from_millis(200));
+        let _ = hmi.request(HmiRequest::set_load(f64::NAN, 0), Duration::from_millis(200));
+    }
+    samples.drain_into(&mut got).unwrap();
+    got.len()
+}
+
+#[test]
+fn the_loop_thread_allocates_nothing_of_its_own() {
+    let instance = format!("t-alloc-{}", std::process::id());
+    let mut opts = NodeOptions::new(&instance);
+    opts.time = TimeMode::Afap;
+    opts.ticks = Some(5000);
+    opts.rt = RtRequest::NONE;
+    opts.quiet = true;
+    opts.wait_subscribers = 1;
+    opts.on_loop_edge = Some(edge);
+    let scenario: Scenario = "S7".parse().unwrap();
+    opts.timeline = scenario.timeline(1_000_000);
+    for f in [FaultKind::VnTransducer, FaultKind::LowerGutterDust] {
+        let spec = FaultSpec::new(f, 1_000_000_000);
+        opts.timeline.push(TimedCommand { tick: 0, command: Command::InjectFault(spec) });
+    }
+
+    let done = Arc::new(AtomicBool::new(false));
+    let peer = {
+        let (instance, done) = (instance.clone(), done.clone());
+        std::thread::spawn(move || peer(instance, done))
+    };
+    let report = node::run(Params::joy_bls(), &opts, |_| {}).unwrap();
+    done.store(true, Ordering::Relaxed);
+    let received = peer.join().unwrap();
+
+    let n = LOOP_ALLOCATIONS.load(Ordering::Relaxed);
+    // Per tick: sample, truth, status; per event one loan; per request a reply loan, the
+    // request's own count and the connection updates a request-response exchange makes (about
+    // one more); a few set-ups when ports connect.
+    let iceoryx2 = 3 * report.ticks + report.events + 4 * report.hmi_requests + 256;
+    eprintln!(
+        "loop thread: {n} allocations in {} ticks ({} events, {} requests; iceoryx2's bound {iceoryx2}); \
+         the peer received {received} samples",
+        report.ticks, report.events, report.hmi_requests
+    );
+    assert_eq!(report.ticks, 5000);
+    assert_eq!(received, 5000);
+    assert!(report.hmi_requests > 0, "the peer's requests reached the node");
+    assert!(n <= iceoryx2, "{n} allocations on the loop thread, more than iceoryx2's {iceoryx2}");
+}

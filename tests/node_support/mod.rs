@@ -1,0 +1,195 @@
+//! Shared by the `node_*` tests: start the real `scraper-sim run` on a unique instance, wait
+//! until its services are up, stop it by its own PID, and always clean up.
+
+#![allow(dead_code)]
+
+use bus::client::{Bus, Subscription};
+use bus::wire::Sample;
+use std::path::PathBuf;
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::{Duration, Instant};
+
+/// Longest wait for a node to come up or exit; a safety net against a hung test, not a timing
+/// assertion.
+pub const PATIENCE: Duration = Duration::from_secs(120);
+
+static COUNTER: AtomicU32 = AtomicU32::new(0);
+
+/// A fresh instance name per test and process.
+pub fn unique_instance(tag: &str) -> String {
+    format!("t-{tag}-{}-{}", std::process::id(), COUNTER.fetch_add(1, Ordering::Relaxed))
+}
+
+pub fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_scraper-sim"));
+    c.current_dir(env!("CARGO_MANIFEST_DIR"));
+    c
+}
+
+/// A running node; killed (SIGKILL, by PID) and reaped on drop if still running.
+pub struct NodeProc {
+    pub instance: String,
+    child: Child,
+    out: PathBuf,
+    err: PathBuf,
+    exited: Option<ExitStatus>,
+    /// The iceoryx2 configuration the node runs under.
+    pub config: bus::services::Config,
+}
+
+/// What a node printed and how it ended.
+pub struct Finished {
+    pub status: ExitStatus,
+    pub stdout: String,
+    pub stderr: String,
+}
+
+impl NodeProc {
+    /// `scraper-sim run --instance <instance> <args>`, output into temporary files.
+    pub fn start(instance: &str, args: &[&str]) -> Self {
+        Self::start_with_prefix(instance, args, None)
+    }
+
+    /// Like [`NodeProc::start`], under its own iceoryx2 prefix (`SCRAPER_IOX_PREFIX`): nothing
+    /// outside sees its nodes or services.
+    pub fn start_with_prefix(instance: &str, args: &[&str], prefix: Option<&str>) -> Self {
+        let dir = std::env::temp_dir();
+        let out = dir.join(format!("scraper-{instance}.out"));
+        let err = dir.join(format!("scraper-{instance}.err"));
+        let mut cmd = bin();
+        if let Some(p) = prefix {
+            cmd.env(bus::services::PREFIX_ENV, p);
+        }
+        let child = cmd
+            .args(["run", "--instance", instance])
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(std::fs::File::create(&out).unwrap())
+            .stderr(std::fs::File::create(&err).unwrap())
+            .spawn()
+            .expect("start scraper-sim run");
+        let config = bus::services::config_with(prefix, None).unwrap();
+        Self { instance: instance.to_owned(), child, out, err, exited: None, config }
+    }
+
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// Whether the process is still running.
+    pub fn running(&mut self) -> bool {
+        if self.exited.is_some() {
+            return false;
+        }
+        match self.child.try_wait().unwrap() {
+            Some(s) => {
+                self.exited = Some(s);
+                false
+            }
+            None => true,
+        }
+    }
+
+    /// Opens the instance once the node's services exist (panics if the node exits first).
+    pub fn bus(&mut self) -> Bus {
+        let t0 = Instant::now();
+        loop {
+            if let Ok(bus) = Bus::open_in(&self.instance, self.config.clone())
+                && bus.samples(1).is_ok()
+                && bus.ticks().is_ok()
+                && bus.hmi().is_ok()
+            {
+                return bus;
+            }
+            assert!(self.running(), "node exited early: {}", self.stderr());
+            assert!(t0.elapsed() < PATIENCE, "node did not come up: {}", self.stderr());
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// Waits for the node's start-up line on stderr, without touching the bus (a client's node
+    /// would clean dead nodes before the node under test could).
+    pub fn wait_announced(&mut self) {
+        let t0 = Instant::now();
+        while !self.stderr().contains(&format!("node `{}`:", self.instance)) {
+            assert!(self.running(), "node exited early: {}", self.stderr());
+            assert!(t0.elapsed() < PATIENCE, "node did not come up: {}", self.stderr());
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+
+    /// Sends SIGINT to this child only.
+    pub fn interrupt(&self) {
+        self.signal("-INT");
+    }
+
+    /// SIGKILL to this child only, and reap it.
+    pub fn kill(&mut self) {
+        let _ = self.child.kill();
+        self.exited = Some(self.child.wait().unwrap());
+    }
+
+    fn signal(&self, sig: &str) {
+        let s = Command::new("kill").args([sig, &self.pid().to_string()]).status().expect("run kill");
+        assert!(s.success());
+    }
+
+    pub fn stderr(&self) -> String {
+        std::fs::read_to_string(&self.err).unwrap_or_default()
+    }
+
+    /// Waits for the exit (SIGKILL after [`PATIENCE`]).
+    pub fn finish(mut self) -> Finished {
+        let t0 = Instant::now();
+        while self.running() {
+            if t0.elapsed() > PATIENCE {
+                self.kill();
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        Finished {
+            status: self.exited.unwrap(),
+            stdout: std::fs::read_to_string(&self.out).unwrap_or_default(),
+            stderr: std::fs::read_to_string(&self.err).unwrap_or_default(),
+        }
+    }
+}
+
+impl Drop for NodeProc {
+    fn drop(&mut self) {
+        if self.exited.is_none() {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+        let _ = std::fs::remove_file(&self.out);
+        let _ = std::fs::remove_file(&self.err);
+    }
+}
+
+/// Subscribes to `samples` once the node's services exist (before tick 0 with
+/// `--wait-subscribers`).
+pub fn subscribe_when_up(node: &mut NodeProc, buffer: usize) -> (Bus, Subscription<Sample>) {
+    let t0 = Instant::now();
+    loop {
+        // `tick` is the last service the node creates: once it exists, all do.
+        if let Ok(bus) = Bus::open_in(&node.instance, node.config.clone())
+            && bus.ticks().is_ok()
+            && let Ok(s) = bus.samples(buffer)
+        {
+            return (bus, s);
+        }
+        assert!(node.running(), "node exited early: {}", node.stderr());
+        assert!(t0.elapsed() < PATIENCE, "node did not come up: {}", node.stderr());
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// Asserts consecutive ticks from `first` and sim time (tick + 1)·dt.
+pub fn assert_every_tick(samples: &[Sample], first: u64, tick_ns: u64) {
+    for (i, s) in samples.iter().enumerate() {
+        assert_eq!(s.tick, first + i as u64, "sample {i}: tick gap");
+        assert_eq!(s.sim_time_ns, (s.tick + 1) * tick_ns, "tick {}: sim time", s.tick);
+    }
+}
