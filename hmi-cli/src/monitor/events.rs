@@ -116,8 +116,14 @@ mod tests {
             let a = action_for(press(KeyCode::Down), &menu).unwrap();
             assert_eq!(apply_to_menu(&mut menu, a), None);
         }
-        assert_eq!(action_for(press(KeyCode::Enter), &menu), Some(Action::Send(Operator::Inject(FaultKind::VnTransducer))));
-        assert_eq!(action_for(press(KeyCode::Char('c')), &menu), Some(Action::Send(Operator::Clear(FaultKind::VnTransducer))));
+        assert_eq!(
+            action_for(press(KeyCode::Enter), &menu),
+            Some(Action::Send(Operator::Inject(FaultKind::VnTransducer)))
+        );
+        assert_eq!(
+            action_for(press(KeyCode::Char('c')), &menu),
+            Some(Action::Send(Operator::Clear(FaultKind::VnTransducer)))
+        );
         assert_eq!(action_for(press(KeyCode::Char('e')), &menu), Some(Action::Send(Operator::EStop)));
         assert_eq!(action_for(press(KeyCode::Esc), &menu), Some(Action::CloseMenu));
     }

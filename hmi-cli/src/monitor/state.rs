@@ -73,10 +73,6 @@ impl Dashboard {
         self.traces.push(s);
         self.sample = Some(*s);
     }
-
-    pub fn is_connected(&self) -> bool {
-        self.connection == Connection::Connected
-    }
 }
 
 /// Whether the dashboard talks to a node.
