@@ -30,6 +30,8 @@ enum Cmd {
     Run(commands::run::RunArgs),
     /// Re-run a recording offline and verify it bit for bit.
     Replay(commands::replay::ReplayArgs),
+    /// Soak test: node, controller and fault injector for hours, then a report and a verdict.
+    Soak(commands::soak::SoakArgs),
     /// Measure model step cost, real-time factor and batch throughput.
     Bench(commands::bench::BenchArgs),
 }
@@ -42,6 +44,7 @@ fn main() -> ExitCode {
         Cmd::Motor(a) => commands::motor::run(&cli.common, a),
         Cmd::Run(a) => commands::run::run(&cli.common, a),
         Cmd::Replay(a) => commands::replay::run(&cli.common, a),
+        Cmd::Soak(a) => commands::soak::run(&cli.common, a),
         Cmd::Bench(a) => commands::bench::run(&cli.common, a),
     };
     match result {

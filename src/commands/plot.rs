@@ -216,3 +216,8 @@ mod tests {
         assert!(output_format(Path::new("a")).is_err());
     }
 }
+
+/// Registers the bundled font for every figure of the tool (the soak's plots too).
+pub(crate) fn ensure_font() -> Result<()> {
+    figure::register_font()
+}

@@ -42,7 +42,7 @@ const FAULTY: [RGBColor; 7] = [
 /// Time bins for min/max decimation (about two per horizontal pixel of a panel).
 const BUCKETS: usize = 2000;
 
-fn register_font() -> Result<()> {
+pub(crate) fn register_font() -> Result<()> {
     static ONCE: Once = Once::new();
     let mut ok = true;
     ONCE.call_once(|| ok = plotters::style::register_font(FAMILY, FontStyle::Normal, FONT).is_ok());
