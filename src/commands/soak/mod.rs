@@ -6,7 +6,7 @@
 //! injects faults at random (a Poisson process from `--seed`) through `scraper-hmi` processes,
 //! recovers the conveyor after trips, and checks the e-stop and watchdog reaction times.
 
-mod baseline;
+pub(crate) mod baseline;
 mod procs;
 mod report;
 mod watch;

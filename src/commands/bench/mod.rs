@@ -1,6 +1,9 @@
 //! `scraper-sim bench`: model step cost and real-time factor of a 40 s S8 run, and the batch
 //! matrix's throughput, each as the median of repeated measurements in this run.
 
+mod bare_pair;
+mod node;
+
 use crate::common::CommonArgs;
 use crate::dataset::run::{self, RunSpec};
 use anyhow::Result;
@@ -14,9 +17,15 @@ pub struct BenchArgs {
     /// Repetitions of each measurement (the median is reported).
     #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=100))]
     pub repeat: u32,
-    /// Also time the full 8 × 7 matrix with noise (in memory, every 10th tick formatted).
+    /// Skip the 8 × 7 matrix with noise (in memory, every 10th tick formatted).
     #[arg(long)]
-    pub matrix: bool,
+    pub no_matrix: bool,
+    /// Skip the node's loop and sample latency against their bare baselines (about 20 s).
+    #[arg(long)]
+    pub no_node: bool,
+    /// Seconds of each node measurement.
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..=600))]
+    pub node_seconds: u64,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -94,10 +103,14 @@ pub fn run(common: &CommonArgs, args: &BenchArgs) -> Result<()> {
         "substep_us": params.numerics.substep_us,
         "repeat": args.repeat,
     });
-    if args.matrix {
+    if !args.no_matrix {
         let (secs, bytes) = time_matrix(&params);
         report["matrix_56_runs_s"] = secs.into();
         report["matrix_csv_mb_every_10"] = (bytes as f64 / 1e6).into();
+        report["matrix_runs_per_s"] = (56.0 / secs).into();
+    }
+    if !args.no_node {
+        report["node"] = node::compare(&common.config, args.node_seconds)?;
     }
     if args.json {
         println!("{report}");
@@ -105,11 +118,29 @@ pub fn run(common: &CommonArgs, args: &BenchArgs) -> Result<()> {
         println!("40 s S8 run: {:.1} ms (median of {})", s8 * 1e3, args.repeat);
         println!("RK4 step:    {:.0} ns", s8 * 1e9 / steps);
         println!("real time:   {:.0}×", 40.0 / s8);
-        if args.matrix {
+        if !args.no_matrix {
             println!(
                 "8 × 7 matrix with noise, every 10th row: {:.2} s, {:.1} MB of CSV",
                 report["matrix_56_runs_s"].as_f64().unwrap_or(0.0),
                 report["matrix_csv_mb_every_10"].as_f64().unwrap_or(0.0)
+            );
+        }
+        if let Some(n) = report.get("node") {
+            let l = &n["loop_lateness_us"];
+            println!(
+                "node loop lateness p99 {:.1} µs vs bare clock_nanosleep loop {:.1} µs (×{:.2})",
+                l["node"]["p99"].as_f64().unwrap_or(f64::NAN),
+                l["bare_clock_nanosleep"]["p99"].as_f64().unwrap_or(f64::NAN),
+                l["p99_ratio_node_to_bare"].as_f64().unwrap_or(f64::NAN)
+            );
+            let s = &n["sample_latency_us"];
+            println!(
+                "sample latency p50/p99 {:.1}/{:.1} µs vs bare iceoryx2 pair {:.1}/{:.1} µs (p99 ×{:.2})",
+                s["node_to_subscriber"]["p50"].as_f64().unwrap_or(f64::NAN),
+                s["node_to_subscriber"]["p99"].as_f64().unwrap_or(f64::NAN),
+                s["bare_iceoryx2_pair"]["p50"].as_f64().unwrap_or(f64::NAN),
+                s["bare_iceoryx2_pair"]["p99"].as_f64().unwrap_or(f64::NAN),
+                s["p99_ratio_node_to_bare"].as_f64().unwrap_or(f64::NAN)
             );
         }
     }
