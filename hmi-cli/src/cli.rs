@@ -59,6 +59,11 @@ pub enum Cmd {
         #[command(subcommand)]
         action: ScenarioCmd,
     },
+    /// Snapshots of the whole simulation, written by the node off its real-time thread.
+    Snapshot {
+        #[command(subcommand)]
+        action: SnapshotCmd,
+    },
     /// Print samples as JSON lines (`--json`) or a table.
     Watch(WatchArgs),
     /// Terminal dashboard: live charts, lamps, run state, faults, loop health and operator keys.
@@ -136,6 +141,13 @@ pub enum ScenarioCmd {
     Run { scenario: String },
     /// The scenarios of Table 4.
     List,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum SnapshotCmd {
+    /// The node writes a snapshot to FILE at the next tick boundary; continue it with
+    /// `scraper-sim run --from-snapshot FILE` or `scraper-sim batch --from-snapshot FILE`.
+    Save { file: std::path::PathBuf },
 }
 
 #[derive(Debug, Args)]

@@ -1,6 +1,6 @@
 //! The operator commands: each builds one `HmiRequest`, sends it and reports the node's verdict.
 
-use crate::cli::{Cli, Cmd, ControlArg, FaultCmd, InjectArgs, ScenarioCmd, TimeCmd};
+use crate::cli::{Cli, Cmd, ControlArg, FaultCmd, InjectArgs, ScenarioCmd, SnapshotCmd, TimeCmd};
 use crate::output::{self, Rejected};
 use anyhow::{Context, Result, anyhow, bail};
 use bus::client::Bus;
@@ -36,6 +36,25 @@ pub fn run(cli: &Cli) -> Result<()> {
             list_scenarios(cli);
             Ok(())
         }
+        Cmd::Snapshot { action: SnapshotCmd::Save { file } } => {
+            // The node writes the file, relative to its own directory: send an absolute path.
+            let path =
+                std::path::absolute(file).with_context(|| format!("snapshot path {}", file.display()))?;
+            let text =
+                path.to_str().ok_or_else(|| anyhow!("snapshot path {} is not UTF-8", path.display()))?;
+            if text.len() >= HMI_TEXT_LEN {
+                bail!("snapshot path {} is longer than {} bytes", path.display(), HMI_TEXT_LEN - 1);
+            }
+            // Writing takes longer than a command: allow at least 10 s.
+            let detail = format!("written to {}", path.display());
+            send(
+                cli,
+                "snapshot save",
+                HmiRequest::snapshot(text),
+                timeout.max(Duration::from_secs(10)),
+                Some(&detail),
+            )
+        }
         cmd => {
             let (name, req, detail) = request_for(cmd)?;
             send(cli, &name, req, timeout, detail.as_deref())
@@ -52,7 +71,11 @@ fn request_for(cmd: &Cmd) -> Result<(String, HmiRequest, Option<String>)> {
         Cmd::Reset => ("reset".into(), HmiRequest::reset(), None),
         Cmd::Control { mode } => {
             let m = if *mode == ControlArg::Remote { ControlMode::Remote } else { ControlMode::Local };
-            (format!("control {}", if m == ControlMode::Remote { "remote" } else { "local" }), HmiRequest::set_control_mode(m), None)
+            (
+                format!("control {}", if m == ControlMode::Remote { "remote" } else { "local" }),
+                HmiRequest::set_control_mode(m),
+                None,
+            )
         }
         Cmd::Load { target, ramp } => {
             if !target.is_finite() || !(0.0..=2.0).contains(target) {
@@ -74,10 +97,16 @@ fn request_for(cmd: &Cmd) -> Result<(String, HmiRequest, Option<String>)> {
             r.u64_args[0] = index;
             (format!("scenario run {}", s.id), r, Some(s.name.to_string()))
         }
-        Cmd::Status | Cmd::Watch(_) | Cmd::Probe { .. } | Cmd::Monitor | Cmd::Fault { action: FaultCmd::List } => {
+        Cmd::Status
+        | Cmd::Watch(_)
+        | Cmd::Probe { .. }
+        | Cmd::Monitor
+        | Cmd::Fault { action: FaultCmd::List } => {
             unreachable!("handled without a request")
         }
-        Cmd::Scenario { action: ScenarioCmd::List } => unreachable!("handled without a request"),
+        Cmd::Scenario { action: ScenarioCmd::List } | Cmd::Snapshot { .. } => {
+            unreachable!("handled without a request")
+        }
     })
 }
 
@@ -110,7 +139,12 @@ fn inject(a: &InjectArgs) -> Result<(String, HmiRequest, Option<String>)> {
     if let Some(drives) = &a.drives {
         let mut mask = 0u32;
         for d in drives.split(',') {
-            let d: u32 = d.trim().parse().ok().filter(|d| *d < 3).ok_or_else(|| anyhow!("--drives {drives}: drives are 0, 1 (main) and 2 (auxiliary)"))?;
+            let d: u32 = d
+                .trim()
+                .parse()
+                .ok()
+                .filter(|d| *d < 3)
+                .ok_or_else(|| anyhow!("--drives {drives}: drives are 0, 1 (main) and 2 (auxiliary)"))?;
             mask |= 1 << d;
         }
         r.flags |= mask << 8;
@@ -163,7 +197,13 @@ pub fn send(cli: &Cli, name: &str, req: HmiRequest, timeout: Duration, detail: O
         output::accepted(cli, name, reply.tick, detail);
         Ok(())
     } else {
-        Err(Rejected { command: name.into(), reason: reply.reason_text(), code: reply.reason_code, tick: reply.tick }.into())
+        Err(Rejected {
+            command: name.into(),
+            reason: reply.reason_text(),
+            code: reply.reason_code,
+            tick: reply.tick,
+        }
+        .into())
     }
 }
 

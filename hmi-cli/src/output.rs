@@ -18,7 +18,10 @@ pub struct Rejected {
 /// Prints an accepted verdict.
 pub fn accepted(cli: &Cli, command: &str, tick: u64, detail: Option<&str>) {
     if cli.json {
-        println!("{}", serde_json::json!({"command": command, "accepted": true, "tick": tick, "detail": detail}));
+        println!(
+            "{}",
+            serde_json::json!({"command": command, "accepted": true, "tick": tick, "detail": detail})
+        );
     } else {
         match detail {
             Some(d) => println!("{command} accepted: takes effect at tick {tick} ({d})"),

@@ -56,7 +56,8 @@ pub fn status_json(instance: &str, s: &Status, sample: Option<&Sample>) -> serde
         })
         .collect();
     let h = &s.health;
-    let pct = |v: &[u64; 4]| serde_json::json!({"p50": v[P50], "p99": v[P99], "p99_9": v[P999], "max": v[MAX]});
+    let pct =
+        |v: &[u64; 4]| serde_json::json!({"p50": v[P50], "p99": v[P99], "p99_9": v[P999], "max": v[MAX]});
     serde_json::json!({
         "instance": instance, "tick": s.tick, "sim_time_s": s.sim_time_ns as f64 / 1e9, "seed": s.seed,
         "run_state": run_state_name(s.run_state), "control_mode": control_mode_name(s.control_mode),
