@@ -114,8 +114,8 @@ fn clients_tell_no_simulator_apart() {
 #[test]
 fn unsupported_or_contradictory_modes_are_refused_with_exit_2() {
     let cases: [(&[&str], &str); 7] = [
-        (&["--time", "lockstep"], "not supported yet"),
-        (&["--time", "paused"], "not supported yet"),
+        (&["--time", "lockstep", "--lockstep-timeout", "0"], "lockstep timeout must be above 0"),
+        (&["--time", "paused", "--speed", "0"], "speed 0 out of range"),
         (&["--time", "afap", "--control", "remote"], "use --time lockstep"),
         (&["--speed", "0"], "speed 0 out of range"),
         (&["--fault", "U9"], "unknown fault"),

@@ -48,6 +48,13 @@ pub enum WireError {
     InvalidDriveMask {
         mask: u32,
     },
+    UnknownTimeMode {
+        code: u64,
+    },
+    /// A text argument that is empty or not UTF-8.
+    InvalidText {
+        why: &'static str,
+    },
     /// A request kind that a later step implements.
     NotSupported {
         what: &'static str,
@@ -82,6 +89,11 @@ impl fmt::Display for WireError {
             }
             Self::UnknownScenario { code } => write!(f, "unknown scenario {code}: allowed 1 (S1) … 8 (S8)"),
             Self::InvalidDriveMask { mask } => write!(f, "drive mask {mask:#b} names no valid drive"),
+            Self::UnknownTimeMode { code } => write!(
+                f,
+                "unknown time mode {code}: allowed 0 realtime, 1 afap, 2 paused, 3 lockstep, 4 resume"
+            ),
+            Self::InvalidText { why } => f.write_str(why),
             Self::NotSupported { what } => write!(f, "{what} is not supported by this node yet"),
         }
     }
@@ -146,6 +158,22 @@ fn ns_in_range(field: &'static str, v: u64, max: u64) -> Result<u64, WireError> 
 /// Longest onset delay or fault duration an HMI request may ask for: 11 days.
 pub const MAX_FAULT_TIME_NS: u64 = 1_000_000_000_000_000;
 
+/// Most ticks one [`HMI_STEP`] may ask for (about 11.6 days of sim time at 1 ms).
+pub const MAX_STEP_TICKS: u64 = 1_000_000_000;
+
+/// A time-mode change ([`HMI_SET_TIME_MODE`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TimeRequest {
+    Realtime {
+        speed: f64,
+    },
+    Afap,
+    Pause,
+    Lockstep,
+    /// Back to the mode before the pause.
+    Resume,
+}
+
 /// What an operator request asks of the node.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum HmiAction {
@@ -155,6 +183,11 @@ pub enum HmiAction {
     Ping,
     /// Play the scenario `SCENARIOS[index]` from the tick of effect.
     PlayScenario(usize),
+    SetTime(TimeRequest),
+    /// Step this many ticks while paused.
+    Step(u64),
+    /// Write a snapshot to the path in the request's `text` (validated: non-empty UTF-8).
+    Snapshot,
 }
 
 /// What an HMI request asks for, taking effect at sim time `now_ns`; validated.
@@ -191,12 +224,49 @@ pub fn hmi_action(r: &HmiRequest, now_ns: u64) -> Result<HmiAction, WireError> {
             }
             return Ok(HmiAction::PlayScenario(n - 1));
         }
-        HMI_SET_TIME_MODE => return Err(WireError::NotSupported { what: "changing the time mode" }),
-        HMI_STEP => return Err(WireError::NotSupported { what: "stepping" }),
-        HMI_SNAPSHOT => return Err(WireError::NotSupported { what: "a snapshot" }),
+        HMI_SET_TIME_MODE => return time_request(r).map(HmiAction::SetTime),
+        HMI_STEP => {
+            if a[0] == 0 || a[0] > MAX_STEP_TICKS {
+                return Err(WireError::OutOfRange {
+                    field: "ticks to step",
+                    value: a[0] as f64,
+                    min: 1.0,
+                    max: MAX_STEP_TICKS as f64,
+                });
+            }
+            return Ok(HmiAction::Step(a[0]));
+        }
+        HMI_SNAPSHOT => {
+            crate::recorder::request_path(&r.text).map_err(|why| WireError::InvalidText { why })?;
+            return Ok(HmiAction::Snapshot);
+        }
         kind => return Err(WireError::UnknownRequest { kind }),
     };
     Ok(HmiAction::Command(cmd))
+}
+
+fn time_request(r: &HmiRequest) -> Result<TimeRequest, WireError> {
+    let code = r.u64_args[0];
+    Ok(match u8::try_from(code) {
+        Ok(TIME_REALTIME) => {
+            let speed = if r.f64_args[0] == 0.0 { 1.0 } else { r.f64_args[0] };
+            let speed = finite("speed", speed)?;
+            if !(speed > 0.0 && speed <= crate::node::MAX_SPEED) {
+                return Err(WireError::OutOfRange {
+                    field: "speed",
+                    value: speed,
+                    min: 0.0,
+                    max: crate::node::MAX_SPEED,
+                });
+            }
+            TimeRequest::Realtime { speed }
+        }
+        Ok(TIME_AFAP) => TimeRequest::Afap,
+        Ok(TIME_PAUSED) => TimeRequest::Pause,
+        Ok(TIME_LOCKSTEP) => TimeRequest::Lockstep,
+        Ok(TIME_RESUME) => TimeRequest::Resume,
+        _ => return Err(WireError::UnknownTimeMode { code }),
+    })
 }
 
 fn fault_spec(r: &HmiRequest, now_ns: u64) -> Result<FaultSpec, WireError> {
@@ -459,6 +529,41 @@ impl HmiRequest {
         r
     }
 
+    /// Change the time mode (`TIME_*`); `speed` matters for [`TIME_REALTIME`] only.
+    pub fn set_time_mode(mode: u8, speed: f64) -> Self {
+        let mut r = Self::of(HMI_SET_TIME_MODE);
+        r.u64_args[0] = mode.into();
+        r.f64_args[0] = speed;
+        r
+    }
+
+    /// Step `ticks` while paused.
+    pub fn step(ticks: u64) -> Self {
+        let mut r = Self::of(HMI_STEP);
+        r.u64_args[0] = ticks;
+        r
+    }
+
+    /// Write a snapshot to `path` (send an absolute one: the node resolves relative paths
+    /// against its own working directory). A path longer than [`HMI_TEXT_LEN`] bytes is cut:
+    /// [`HmiRequest::try_snapshot`] refuses it instead.
+    pub fn snapshot(path: &str) -> Self {
+        let mut r = Self::of(HMI_SNAPSHOT);
+        r.text = fixed_text(path);
+        r
+    }
+
+    /// [`HmiRequest::snapshot`], refused when the path is empty or longer than
+    /// [`HMI_TEXT_LEN`] bytes.
+    pub fn try_snapshot(path: &str) -> Result<Self, WireError> {
+        if path.len() > HMI_TEXT_LEN {
+            return Err(WireError::InvalidText { why: "the snapshot path is longer than 256 bytes" });
+        }
+        let r = Self::snapshot(path);
+        crate::recorder::request_path(&r.text).map_err(|why| WireError::InvalidText { why })?;
+        Ok(r)
+    }
+
     pub fn set_control_mode(mode: ControlMode) -> Self {
         let mut r = Self::of(HMI_SET_CONTROL_MODE);
         r.u64_args[0] = u64::from(mode == ControlMode::Remote);
@@ -519,7 +624,42 @@ mod tests {
         let r = HmiRequest { kind: 77, ..Default::default() };
         assert!(matches!(hmi_action(&r, 0), Err(WireError::UnknownRequest { kind: 77 })));
         let r = HmiRequest { kind: HMI_STEP, ..Default::default() };
-        assert_eq!(hmi_action(&r, 0).unwrap_err().code(), REASON_NOT_SUPPORTED);
+        assert_eq!(hmi_action(&r, 0).unwrap_err().code(), REASON_INVALID);
+    }
+
+    #[test]
+    fn time_step_and_snapshot_requests() {
+        let mut r = HmiRequest { kind: HMI_SET_TIME_MODE, ..Default::default() };
+        assert_eq!(hmi_action(&r, 0), Ok(HmiAction::SetTime(TimeRequest::Realtime { speed: 1.0 })));
+        r.f64_args[0] = 2.5;
+        assert_eq!(hmi_action(&r, 0), Ok(HmiAction::SetTime(TimeRequest::Realtime { speed: 2.5 })));
+        for bad in [-1.0, 1001.0, f64::NAN] {
+            r.f64_args[0] = bad;
+            assert_eq!(hmi_action(&r, 0).unwrap_err().code(), REASON_INVALID, "{bad}");
+        }
+        for (code, want) in [
+            (TIME_AFAP, TimeRequest::Afap),
+            (TIME_PAUSED, TimeRequest::Pause),
+            (TIME_LOCKSTEP, TimeRequest::Lockstep),
+            (TIME_RESUME, TimeRequest::Resume),
+        ] {
+            r.u64_args[0] = code.into();
+            assert_eq!(hmi_action(&r, 0), Ok(HmiAction::SetTime(want)));
+        }
+        r.u64_args[0] = 5;
+        assert!(hmi_action(&r, 0).unwrap_err().to_string().contains("unknown time mode 5"));
+        let mut step = HmiRequest { kind: HMI_STEP, ..Default::default() };
+        step.u64_args[0] = 7;
+        assert_eq!(hmi_action(&step, 0), Ok(HmiAction::Step(7)));
+        let mut snap = HmiRequest { kind: HMI_SNAPSHOT, ..Default::default() };
+        assert!(hmi_action(&snap, 0).unwrap_err().to_string().contains("path is empty"));
+        snap.text = fixed_text("/tmp/x.snap");
+        assert_eq!(hmi_action(&snap, 0), Ok(HmiAction::Snapshot));
+        assert_eq!(HmiRequest::try_snapshot("/tmp/x.snap").unwrap().text, snap.text);
+        assert!(HmiRequest::try_snapshot(&"x".repeat(HMI_TEXT_LEN + 1)).is_err());
+        assert!(HmiRequest::try_snapshot("").is_err());
+        snap.text[0] = 0xff;
+        assert!(hmi_action(&snap, 0).unwrap_err().to_string().contains("not UTF-8"));
     }
 
     #[test]

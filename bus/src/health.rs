@@ -45,6 +45,21 @@ pub enum Note {
         tick: u64,
         count: u64,
     },
+    /// Lockstep: no controller command for `tick` within the timeout (the first of a streak).
+    LockstepTimeout {
+        tick: u64,
+        timeout_ms: u64,
+    },
+    /// Lockstep: a controller command released a tick again after timeouts.
+    LockstepResumed {
+        tick: u64,
+        timeouts: u64,
+    },
+    /// The recording's writer fell behind: `count` records dropped before `tick`.
+    RecordingDropped {
+        tick: u64,
+        count: u64,
+    },
 }
 
 enum Msg {
@@ -271,5 +286,14 @@ fn describe(n: &Note) -> String {
             )
         }
         Note::Missed { tick, count } => format!("{count} deadline(s) missed and skipped since tick {tick}"),
+        Note::LockstepTimeout { tick, timeout_ms } => format!(
+            "tick {tick}: lockstep: no controller command within {timeout_ms} ms; stepping on at one tick per timeout"
+        ),
+        Note::LockstepResumed { tick, timeouts } => {
+            format!("tick {tick}: lockstep: controller command arrived again after {timeouts} timeout(s)")
+        }
+        Note::RecordingDropped { tick, count } => format!(
+            "tick {tick}: the recording writer fell behind: {count} record(s) dropped (the file says so)"
+        ),
     }
 }

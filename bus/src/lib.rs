@@ -5,7 +5,8 @@
 //! - [`services`]: service names under `scraper/<instance>/`, capacities, the iceoryx2 config;
 //! - [`node`]: the real-time node that owns the simulation (`scraper-sim run`);
 //! - [`client`]: the typed client API for controllers, the HMI, recorders and tests;
-//! - [`rt`] and [`health`]: the real-time edge and the loop's helper thread.
+//! - [`rt`] and [`health`]: the real-time edge and the loop's helper thread;
+//! - [`recorder`]: the writer thread of recordings and snapshots.
 //!
 //! Dependency direction: `sim_core` ← `bus`; nothing here knows of terminals or plots.
 
@@ -14,6 +15,7 @@ pub mod convert;
 pub mod error;
 pub mod health;
 pub mod node;
+pub mod recorder;
 pub mod rt;
 pub mod services;
 pub mod wire;

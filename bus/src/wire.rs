@@ -139,7 +139,9 @@ pub struct LoopHealth {
     pub compute_ns: [u64; 4],
     /// Time between two wake-ups, ns: [p50, p99, p99.9, max].
     pub cycle_ns: [u64; 4],
-    /// Ticks stepped.
+    /// Ticks stepped in the simulation's life (from a snapshot: counting those before it), which
+    /// is the index of the next tick to step. Before the first tick it is the start tick: a
+    /// lockstep controller may send its first command for this tick.
     pub ticks: u64,
     /// Deadlines skipped (overrun policy: skip and count, never burst).
     pub misses: u64,
@@ -147,7 +149,9 @@ pub struct LoopHealth {
     pub longest_miss_run: u64,
     /// Ticks whose work took longer than one period.
     pub overruns: u64,
-    /// Health records the helper thread never saw (its channel was full).
+    /// Records the node's helper threads never saw because their channel was full: health
+    /// records, and with `--record` recording records (the file says where, with a
+    /// `Record::Dropped`).
     pub dropped_records: u64,
     pub fifo_granted: u8,
     pub mlock_granted: u8,
@@ -186,7 +190,7 @@ pub struct Status {
     pub controller_request: u32,
     /// Reason code of the last rejected controller command (0 = none yet).
     pub last_reject_reason: u32,
-    /// Speed factor of `realtime` (sim seconds per wall second); 0 in `afap`.
+    /// Speed factor of `realtime` (sim seconds per wall second); 0 in the other modes.
     pub speed: f64,
     pub k_z: f64,
     /// Heartbeat of the last controller command latched.
@@ -258,7 +262,7 @@ pub struct HmiRequest {
     pub flags: u32,
     pub f64_args: [f64; 4],
     pub u64_args: [u64; 4],
-    /// UTF-8, zero-padded (for requests that name a file; unused so far).
+    /// UTF-8, zero-padded: the path of [`HMI_SNAPSHOT`].
     pub text: [u8; HMI_TEXT_LEN],
 }
 
@@ -347,11 +351,21 @@ pub const HMI_CLEAR_FAULT: u32 = 7;
 pub const HMI_SET_CONTROL_MODE: u32 = 8;
 /// No command: answered with the current tick (a liveness check).
 pub const HMI_PING: u32 = 9;
-/// Change the time mode (not supported yet).
+/// Change the time mode: `u64_args[0]` one of [`TIME_REALTIME`] (speed factor in `f64_args[0]`,
+/// 0 < k ≤ 1000; 0 means 1), [`TIME_AFAP`], [`TIME_PAUSED`], [`TIME_LOCKSTEP`] or
+/// [`TIME_RESUME`] (back to the mode before the pause; a no-op when not paused). Answered at
+/// once with the tick the new mode governs first (the next tick to step). `afap` with remote
+/// control is refused ([`REASON_CONFLICT`]).
 pub const HMI_SET_TIME_MODE: u32 = 10;
-/// Step N ticks while paused (not supported yet).
+/// While paused: step exactly `u64_args[0]` (≥ 1) more ticks as fast as possible, then pause
+/// again. Answered at once with the first of those ticks; refused with [`REASON_NOT_PAUSED`]
+/// unless paused.
 pub const HMI_STEP: u32 = 11;
-/// Write a snapshot to the path in `text` (not supported yet).
+/// Write a snapshot to the path in `text` (UTF-8, zero-padded; relative paths are relative to
+/// the node's working directory, so send an absolute one). Taken at the next tick boundary T,
+/// written off the loop thread; answered once the file is written, with `tick` = T (the
+/// snapshot holds every input of the ticks before T, none of T), or refused with [`REASON_IO`]
+/// and the error, or [`REASON_BUSY`] while another one is being written.
 pub const HMI_SNAPSHOT: u32 = 12;
 /// Play a scenario's timeline (Table 4) from the tick of effect: `u64_args[0]` its number,
 /// 1 = S1 … 8 = S8. A new one replaces the one playing.
@@ -373,6 +387,14 @@ pub const REASON_PAST_TICK: u32 = 102;
 pub const REASON_TOO_FAR_AHEAD: u32 = 103;
 /// More commands for one tick than the node latches.
 pub const REASON_TOO_MANY: u32 = 104;
+/// [`HMI_STEP`] while not paused.
+pub const REASON_NOT_PAUSED: u32 = 105;
+/// A snapshot is still being written.
+pub const REASON_BUSY: u32 = 106;
+/// The node could not write a file (the reason text has the error).
+pub const REASON_IO: u32 = 107;
+/// The request contradicts the node's modes (remote control with `afap`).
+pub const REASON_CONFLICT: u32 = 108;
 
 // Event kinds. The first eleven are the model's commands.
 pub const EVENT_START: u16 = 1;
@@ -397,6 +419,15 @@ pub const EVENT_TRIP: u16 = 20;
 /// A controller command rejected before it reached the model: `reason`, `arg0` its for_tick,
 /// `arg1` its heartbeat.
 pub const EVENT_CONTROL_REJECTED: u16 = 21;
+/// The recording's writer fell behind and records were dropped (the file holds a
+/// `Record::Dropped` at `tick`): `arg0` dropped in this burst, `arg1` dropped in all.
+pub const EVENT_RECORDING_DROPPED: u16 = 22;
+/// A snapshot written (`accepted` 1) or not (0, `reason` [`REASON_IO`]): `tick` its tick
+/// boundary, `arg0` its size in bytes.
+pub const EVENT_SNAPSHOT: u16 = 23;
+/// The time mode changed: `tick` the first tick it governs, `arg0` the `TIME_*` code, `value`
+/// the speed factor of `realtime`.
+pub const EVENT_TIME_MODE: u16 = 24;
 
 // Event sources.
 pub const SOURCE_NODE: u8 = 0;

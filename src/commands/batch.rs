@@ -1,4 +1,11 @@
 //! `scraper-sim batch`: the scenario × fault matrix, offline and in parallel over the cores.
+//!
+//! `--from-snapshot FILE`: every run continues from the snapshot's state and tick T (its params
+//! and seed: `--set`, `--noise` and other seeds are refused), for `--duration` of sim time
+//! after T. Scenario timelines stay on absolute ticks, exactly as if the snapshot's run had
+//! gone on: the commands before T are skipped (their effect is in the snapshot), the later ones
+//! apply at their ticks. Faults are injected at T (an onset `U2@25s` is absolute sim time; one
+//! without an onset acts at once); `U0` adds none, so the faults already in the snapshot go on.
 
 use crate::common::CommonArgs;
 use crate::dataset::manifest::{self, FaultEntry, Manifest, RunEntry};
@@ -8,9 +15,10 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use sha2::{Digest, Sha256};
-use sim_core::scenario::SCENARIOS;
+use sim_core::scenario::{SCENARIOS, TimedCommand};
+use sim_core::snapshot::Snapshot;
 use sim_core::transducers::channel_specs;
-use sim_core::{Params, Scenario, grammar};
+use sim_core::{Command, Inputs, Outputs, Params, Scenario, grammar};
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -24,9 +32,10 @@ pub struct BatchArgs {
     /// `all` (U0–U6) or a list, e.g. `U0,U3`; `U2@12.5s` sets an onset, `U2+U6` combines faults.
     #[arg(long, default_value = "all")]
     pub faults: String,
-    /// Seeds: `1..3` (inclusive) or `1,5,9`.
-    #[arg(long, default_value = "1")]
-    pub seeds: String,
+    /// Seeds: `1..3` (inclusive) or `1,5,9` (default 1; with `--from-snapshot` only the
+    /// snapshot's own).
+    #[arg(long)]
+    pub seeds: Option<String>,
     /// Sim time per run (`40`, `40s`, `2m`).
     #[arg(long, default_value = "40s")]
     pub duration: String,
@@ -44,6 +53,9 @@ pub struct BatchArgs {
     /// Parallel runs (default: the number of cores).
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=256))]
     pub jobs: Option<u64>,
+    /// Continue every run from this snapshot (`scraper-hmi snapshot save FILE`).
+    #[arg(long, value_name = "FILE")]
+    pub from_snapshot: Option<PathBuf>,
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
@@ -62,7 +74,22 @@ pub enum Format {
 }
 
 pub fn run(common: &CommonArgs, args: &BatchArgs) -> Result<()> {
-    let mut params = common.params()?;
+    let snapshot = match &args.from_snapshot {
+        Some(path) => {
+            if !common.overrides.is_empty() || args.noise.is_some() {
+                bail!(
+                    "--from-snapshot continues with the snapshot's params: --set and --noise cannot change them"
+                );
+            }
+            let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+            Some(Snapshot::from_bytes(&bytes).with_context(|| path.display().to_string())?)
+        }
+        None => None,
+    };
+    let mut params = match &snapshot {
+        Some(s) => s.params.clone(),
+        None => common.params()?,
+    };
     if let Some(n) = args.noise {
         params.transducers.noise_enabled = n == OnOff::On;
     }
@@ -71,13 +98,13 @@ pub fn run(common: &CommonArgs, args: &BatchArgs) -> Result<()> {
             "--format parquet is not built in (arrow and parquet take minutes to build on 2 cores); use --format csv, which pandas reads directly"
         );
     }
-    let specs = plan(&params, args)?;
+    let specs = plan(&params, args, snapshot.as_ref())?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create output directory {}", args.out.display()))?;
     let jobs =
         args.jobs.map_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()), |j| j as usize);
     let started = std::time::Instant::now();
-    let entries = execute(&params, &specs, &args.out, args.every, jobs)?;
+    let entries = execute(&params, snapshot.as_ref(), &specs, &args.out, args.every, jobs)?;
     let m = Manifest {
         tool: "scraper-sim",
         tool_version: env!("CARGO_PKG_VERSION"),
@@ -107,7 +134,7 @@ pub fn run(common: &CommonArgs, args: &BatchArgs) -> Result<()> {
 }
 
 /// The runs of the matrix, in a fixed order (scenario, fault, seed).
-fn plan(params: &Params, args: &BatchArgs) -> Result<Vec<RunSpec>> {
+fn plan(params: &Params, args: &BatchArgs, snapshot: Option<&Snapshot>) -> Result<Vec<RunSpec>> {
     let scenarios: Vec<Scenario> = if args.scenarios == "all" {
         SCENARIOS.to_vec()
     } else {
@@ -127,7 +154,16 @@ fn plan(params: &Params, args: &BatchArgs) -> Result<Vec<RunSpec>> {
         .map(|f| sim_core::fault::parse_fault_arg(f.trim()))
         .collect::<Result<_, String>>()
         .map_err(|e| anyhow::anyhow!("--faults: {e}"))?;
-    let seeds = grammar::parse_seeds(&args.seeds).map_err(|e| anyhow::anyhow!("--seeds: {e}"))?;
+    let seeds = match (&args.seeds, snapshot) {
+        (None, None) => vec![1],
+        (None, Some(s)) => vec![s.seed],
+        (Some(text), _) => grammar::parse_seeds(text).map_err(|e| anyhow::anyhow!("--seeds: {e}"))?,
+    };
+    if let Some(s) = snapshot
+        && let Some(other) = seeds.iter().find(|&&seed| seed != s.seed)
+    {
+        bail!("--seeds: seed {other}: the snapshot carries seed {} (its noise streams continue)", s.seed);
+    }
     let duration_ns =
         grammar::parse_duration_ns(&args.duration).map_err(|e| anyhow::anyhow!("--duration: {e}"))?;
     let ticks = duration_ns / params.tick_ns();
@@ -146,7 +182,14 @@ fn plan(params: &Params, args: &BatchArgs) -> Result<Vec<RunSpec>> {
 }
 
 /// Runs the specs over `jobs` threads; the manifest entries come back in plan order.
-fn execute(params: &Params, specs: &[RunSpec], out: &Path, every: u64, jobs: usize) -> Result<Vec<RunEntry>> {
+fn execute(
+    params: &Params,
+    snapshot: Option<&Snapshot>,
+    specs: &[RunSpec],
+    out: &Path,
+    every: u64,
+    jobs: usize,
+) -> Result<Vec<RunEntry>> {
     let bar = ProgressBar::new(specs.len() as u64);
     bar.set_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} runs {elapsed} eta {eta} {msg}")
@@ -160,7 +203,7 @@ fn execute(params: &Params, specs: &[RunSpec], out: &Path, every: u64, jobs: usi
                 loop {
                     let i = next.fetch_add(1, Ordering::Relaxed);
                     let Some(spec) = specs.get(i) else { break };
-                    let r = write_run(params, spec, out, every);
+                    let r = write_run(params, snapshot, spec, out, every);
                     let failed = r.is_err();
                     results.lock().expect("no poisoned lock")[i] = Some(r);
                     bar.inc(1);
@@ -193,7 +236,13 @@ impl<W: Write> Write for Hashing<W> {
     }
 }
 
-fn write_run(params: &Params, spec: &RunSpec, out: &Path, every: u64) -> Result<RunEntry> {
+fn write_run(
+    params: &Params,
+    snapshot: Option<&Snapshot>,
+    spec: &RunSpec,
+    out: &Path,
+    every: u64,
+) -> Result<RunEntry> {
     let name = spec.file_name();
     let path = out.join(&name);
     let file = std::fs::File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
@@ -201,13 +250,17 @@ fn write_run(params: &Params, spec: &RunSpec, out: &Path, every: u64) -> Result<
     writeln!(w, "{HEADER}")?;
     let channel = channel_specs(params);
     let mut rows = 0u64;
-    run::simulate(params, spec, |o| {
-        if (o.tick + 1) % every == 0 {
+    let each = |o: &Outputs| {
+        if (o.tick + 1).is_multiple_of(every) {
             rows += 1;
             row::write_row(&mut w, o, &channel)?;
         }
         Ok(())
-    })
+    };
+    match snapshot {
+        Some(s) => simulate_from(s, spec, each),
+        None => run::simulate(params, spec, each),
+    }
     .with_context(|| format!("cannot write {}", path.display()))?;
     let hashing =
         w.into_inner().map_err(|e| anyhow::anyhow!("cannot write {}: {}", path.display(), e.error()))?;
@@ -220,4 +273,33 @@ fn write_run(params: &Params, spec: &RunSpec, out: &Path, every: u64) -> Result<
         rows,
         sha256: manifest::hex(&hashing.hash.finalize()),
     })
+}
+
+/// One run continued from a snapshot at its tick T: the scenario's commands from T on (absolute
+/// ticks), the faults injected at T, `spec.ticks` ticks.
+fn simulate_from(
+    snapshot: &Snapshot,
+    spec: &RunSpec,
+    mut each: impl FnMut(&Outputs) -> std::io::Result<()>,
+) -> std::io::Result<()> {
+    let mut sim = snapshot.clone().restore().map_err(std::io::Error::other)?;
+    let start = sim.tick();
+    let mut timeline: Vec<TimedCommand> =
+        spec.scenario.timeline(sim.tick_ns()).into_iter().filter(|c| c.tick >= start).collect();
+    for f in &spec.faults {
+        timeline.push(TimedCommand { tick: start, command: Command::InjectFault(*f) });
+    }
+    timeline.sort_by_key(|c| c.tick);
+    let mut next = 0;
+    let mut batch: Vec<Command> = Vec::with_capacity(timeline.len());
+    for k in start..start + spec.ticks {
+        batch.clear();
+        while next < timeline.len() && timeline[next].tick == k {
+            batch.push(timeline[next].command);
+            next += 1;
+        }
+        let o = sim.step(&Inputs { commands: &batch });
+        each(o)?;
+    }
+    Ok(())
 }

@@ -1,31 +1,46 @@
-//! `scraper-sim run`: the real-time node on the iceoryx2 bus (DESIGN.md "Bus contract", "Time").
-//! Prints how the real-time requests went on start (stderr) and the loop health on exit
-//! (stdout, or JSON with `--json`).
+//! `scraper-sim run`: the real-time node on the iceoryx2 bus (DESIGN.md "Bus contract", "Time",
+//! "Recording and replay"). Prints how the real-time requests went on start (stderr) and the
+//! loop health on exit (stdout, or JSON with `--json`).
+//!
+//! `--from-snapshot FILE` continues a snapshot's run: its params, seed and control mode (the
+//! config, `--set`, `--tick-us` and a different `--seed` are refused: they would not fit the
+//! state), from its tick; `--duration` counts from there; `--scenario` plays on absolute ticks
+//! (the commands before the snapshot's tick are in it already); `--fault` injects at the
+//! snapshot's tick (an onset `U2@25s` is absolute sim time).
 
 use crate::common::CommonArgs;
 use anyhow::{Context, Result, bail};
 use bus::health::Stats;
 use bus::node::{self, NodeOptions, NodeReport, Ready, StopReason, TimeMode};
+use bus::recorder::RecordOptions;
 use bus::rt::{Grant, RtRequest};
 use clap::{Args, ValueEnum};
 use sim_core::command::{Command, ControlMode};
 use sim_core::scenario::TimedCommand;
+use sim_core::snapshot::Snapshot;
 use sim_core::{Scenario, fault, grammar};
+use std::path::PathBuf;
 
 #[derive(Debug, Args)]
 pub struct RunArgs {
     /// Instance name: the services are `scraper/<instance>/…`.
     #[arg(long, default_value = bus::services::DEFAULT_INSTANCE)]
     pub instance: String,
-    /// Time mode.
+    /// Time mode: `paused` steps only on `scraper-hmi time step N` (`resume` goes to realtime
+    /// at `--speed`); `lockstep` steps tick k once the controller's command for k has arrived.
     #[arg(long, value_enum, default_value = "realtime")]
     pub time: TimeArg,
     /// Speed factor of `realtime` (sim seconds per wall second).
     #[arg(long, default_value_t = 1.0)]
     pub speed: f64,
-    /// Control authority: the built-in sequencer (`local`) or an external controller (`remote`).
-    #[arg(long, value_enum, default_value = "local")]
-    pub control: ControlArg,
+    /// Lockstep: how long to wait for the controller's command for a tick before stepping
+    /// without it (in remote control this trips the drives, like the watchdog).
+    #[arg(long, default_value = "1s")]
+    pub lockstep_timeout: String,
+    /// Control authority: the built-in sequencer (`local`) or an external controller
+    /// (`remote`). Default: local, or the snapshot's with `--from-snapshot`.
+    #[arg(long, value_enum)]
+    pub control: Option<ControlArg>,
     /// Play a scenario's timeline (S1 … S8) from tick 0.
     #[arg(long)]
     pub scenario: Option<String>,
@@ -35,9 +50,9 @@ pub struct RunArgs {
     /// Stop after this much sim time (`60s`, `2m`); default: until Ctrl-C or SIGTERM.
     #[arg(long)]
     pub duration: Option<String>,
-    /// Seed of the transducer noise.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
+    /// Seed of the transducer noise (default 1; a snapshot carries its own).
+    #[arg(long)]
+    pub seed: Option<u64>,
     /// Control tick in µs (overrides the config's `numerics.tick_us`).
     #[arg(long, value_name = "US")]
     pub tick_us: Option<u32>,
@@ -57,6 +72,17 @@ pub struct RunArgs {
     /// Wait for this many `samples` subscribers before tick 0 (recorders that must see it).
     #[arg(long, default_value_t = 0)]
     pub wait_subscribers: usize,
+    /// Record every input (and with `--record-samples` every sample) into FILE, for
+    /// `scraper-sim replay`.
+    #[arg(long, value_name = "FILE")]
+    pub record: Option<PathBuf>,
+    /// With `--record`: record the published samples too (what `replay --verify` checks).
+    #[arg(long, requires = "record")]
+    pub record_samples: bool,
+    /// Continue from a snapshot (`scraper-hmi snapshot save FILE`): its state, params, seed
+    /// and tick.
+    #[arg(long, value_name = "FILE")]
+    pub from_snapshot: Option<PathBuf>,
     /// Print the exit report as JSON.
     #[arg(long)]
     pub json: bool,
@@ -83,12 +109,30 @@ pub enum RtArg {
 }
 
 pub fn run(common: &CommonArgs, args: &RunArgs) -> Result<()> {
-    let mut common = common.clone();
-    if let Some(us) = args.tick_us {
-        common.overrides.push(format!("numerics.tick_us={us}"));
-    }
-    let params = common.params()?;
-    let opts = options(args, params.tick_ns())?;
+    let snapshot = match &args.from_snapshot {
+        Some(path) => {
+            if !common.overrides.is_empty() || args.tick_us.is_some() {
+                bail!(
+                    "--from-snapshot continues with the snapshot's params: --set and --tick-us cannot change them"
+                );
+            }
+            let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+            let snap = Snapshot::from_bytes(&bytes).with_context(|| path.display().to_string())?;
+            Some((snap, bytes))
+        }
+        None => None,
+    };
+    let params = match &snapshot {
+        Some((snap, _)) => snap.params.clone(),
+        None => {
+            let mut common = common.clone();
+            if let Some(us) = args.tick_us {
+                common.overrides.push(format!("numerics.tick_us={us}"));
+            }
+            common.params()?
+        }
+    };
+    let opts = options(args, params.tick_ns(), snapshot)?;
     let json = args.json;
     let report = node::run(params, &opts, |ready| announce(&opts, ready))?;
     if json {
@@ -99,22 +143,28 @@ pub fn run(common: &CommonArgs, args: &RunArgs) -> Result<()> {
     Ok(())
 }
 
-/// The node's options from the command line.
-fn options(args: &RunArgs, tick_ns: u64) -> Result<NodeOptions> {
+/// The node's options from the command line (and the snapshot it continues, if any).
+fn options(args: &RunArgs, tick_ns: u64, snapshot: Option<(Snapshot, Vec<u8>)>) -> Result<NodeOptions> {
     let mut o = NodeOptions::new(&args.instance);
     o.time = match args.time {
         TimeArg::Realtime => TimeMode::Realtime { speed: args.speed },
         TimeArg::Afap => TimeMode::Afap,
-        TimeArg::Lockstep => {
-            bail!("--time lockstep is not supported yet (a later step); use realtime or afap")
+        TimeArg::Lockstep => TimeMode::Lockstep,
+        TimeArg::Paused => TimeMode::Paused { speed: args.speed },
+    };
+    let start_tick = snapshot.as_ref().map_or(0, |(s, _)| s.state.tick);
+    o.control = match (args.control, &snapshot) {
+        (Some(ControlArg::Local), _) | (None, None) => ControlMode::Local,
+        (Some(ControlArg::Remote), _) => ControlMode::Remote,
+        (None, Some((s, _))) => s.state.control_mode,
+    };
+    o.seed = match (args.seed, &snapshot) {
+        (Some(seed), Some((s, _))) if seed != s.seed => {
+            bail!("--seed {seed}: the snapshot carries seed {} (its noise streams continue)", s.seed)
         }
-        TimeArg::Paused => bail!("--time paused is not supported yet (a later step); use realtime or afap"),
+        (_, Some((s, _))) => s.seed,
+        (seed, None) => seed.unwrap_or(1),
     };
-    o.control = match args.control {
-        ControlArg::Local => ControlMode::Local,
-        ControlArg::Remote => ControlMode::Remote,
-    };
-    o.seed = args.seed;
     if let Some(d) = &args.duration {
         let ns = grammar::parse_duration_ns(d).map_err(anyhow::Error::msg).context("--duration")?;
         o.ticks = Some(ns.div_ceil(tick_ns));
@@ -126,9 +176,14 @@ fn options(args: &RunArgs, tick_ns: u64) -> Result<NodeOptions> {
     for f in &args.faults {
         for spec in fault::parse_fault_arg(f).map_err(anyhow::Error::msg).context("--fault")? {
             spec.validate().map_err(anyhow::Error::msg).context("--fault")?;
-            o.timeline.push(TimedCommand { tick: 0, command: Command::InjectFault(spec) });
+            o.timeline.push(TimedCommand { tick: start_tick, command: Command::InjectFault(spec) });
         }
     }
+    o.lockstep_timeout_ns = grammar::parse_duration_ns(&args.lockstep_timeout)
+        .map_err(anyhow::Error::msg)
+        .context("--lockstep-timeout")?;
+    o.record = args.record.as_ref().map(|p| RecordOptions::new(p, args.record_samples));
+    o.from_snapshot = snapshot.map(|(_, bytes)| bytes);
     o.rt = match args.rt {
         RtArg::Off => RtRequest::NONE,
         // FIFO only pays off where the loop sleeps; as fast as possible it would starve a core.
@@ -152,13 +207,26 @@ fn announce(opts: &NodeOptions, ready: &Ready) {
         TimeMode::Realtime { speed: 1.0 } => "realtime".to_owned(),
         TimeMode::Realtime { speed } => format!("realtime ×{speed}"),
         TimeMode::Afap => "afap".to_owned(),
+        TimeMode::Lockstep => format!("lockstep (timeout {} ms)", opts.lockstep_timeout_ns / 1_000_000),
+        TimeMode::Paused { .. } => "paused".to_owned(),
     };
+    let mut extra = String::new();
+    if let Some(r) = &opts.record {
+        extra.push_str(&format!(
+            ", recording {}{}",
+            r.path.display(),
+            if r.samples { " with samples" } else { "" }
+        ));
+    }
+    if opts.from_snapshot.is_some() {
+        extra.push_str(", from a snapshot");
+    }
     let control = match opts.control {
         ControlMode::Local => "local",
         ControlMode::Remote => "remote",
     };
     eprintln!(
-        "node `{}`: {time}, tick {} µs, {control} control, seed {}{}",
+        "node `{}`: {time}, tick {} µs, {control} control, seed {}{extra}{}",
         opts.instance,
         ready.tick_ns / 1000,
         opts.seed,
@@ -218,6 +286,28 @@ fn print_report(r: &NodeReport) {
         r.rejected_commands,
         r.publish_failures
     );
+    if r.lockstep_timeouts > 0 {
+        println!("  lockstep timeouts {}", r.lockstep_timeouts);
+    }
+    if r.snapshots > 0 {
+        println!("  snapshots written {}", r.snapshots);
+    }
+    if let Some(rec) = &r.recording {
+        println!(
+            "  recording {}: {} records in {} frames, {} bytes, {}{}{}",
+            rec.path.display(),
+            rec.records,
+            rec.frames,
+            rec.bytes,
+            if rec.complete { "complete" } else { "incomplete" },
+            if rec.dropped > 0 {
+                format!(", {} records dropped (the file says where)", rec.dropped)
+            } else {
+                String::new()
+            },
+            rec.error.as_ref().map_or(String::new(), |e| format!(", write error: {e}"))
+        );
+    }
     println!("  {}", r.rt);
 }
 
@@ -247,6 +337,13 @@ fn report_json(r: &NodeReport) -> serde_json::Value {
         "cpu_ns": r.cpu_ns,
         "cpu_percent": cpu_percent(r),
         "stop": match r.stop { StopReason::Duration => "duration", StopReason::Signal => "signal" },
+        "start_tick": r.start_tick,
+        "lockstep_timeouts": r.lockstep_timeouts,
+        "snapshots": r.snapshots,
+        "recording": r.recording.as_ref().map(|rec| serde_json::json!({
+            "path": rec.path, "records": rec.records, "frames": rec.frames, "bytes": rec.bytes,
+            "dropped": rec.dropped, "complete": rec.complete, "error": rec.error,
+        })),
         "lateness": stats_json(&r.health.lateness),
         "compute": stats_json(&r.health.compute),
         "cycle": stats_json(&r.health.cycle),

@@ -2,31 +2,120 @@
 //!
 //! Start-up (allowed to allocate and block): refuse when a live node serves the instance, clean
 //! the stale resources of dead nodes, create the services and ports with every capacity fixed,
-//! start the helper thread, ask for SCHED_FIFO, mlockall and a pinned core. Then the loop of
-//! [`tick`]: latch → step → publish → notify, on absolute CLOCK_MONOTONIC deadlines.
+//! start the helper thread and the writer thread (recording header written here), ask for
+//! SCHED_FIFO, mlockall and a pinned core. Then the loop of [`tick`]: latch → step → publish →
+//! notify → record, paced by the time mode.
+//!
+//! # Tick semantics
+//!
+//! Tick k latches every input whose tick of effect is k, then steps the plant from k·dt to
+//! (k + 1)·dt, then publishes `Sample { tick: k, sim_time_ns: (k + 1)·dt }`, `Truth`, `Status`
+//! and one `tick` notification. `Status.health.ticks` is always the index of the next tick to
+//! step (k + 1 after tick k; before the first tick, the start tick: 0, or a snapshot's tick).
+//!
+//! # Time modes
+//!
+//! - `realtime` (×speed): absolute CLOCK_MONOTONIC deadlines; missed ones are skipped and
+//!   counted, never stepped in a burst.
+//! - `afap`: no sleeping. Refused with remote control.
+//! - `paused`: nothing is stepped; the loop serves the HMI and drains the controller every
+//!   millisecond and republishes `Status` (time mode paused) every 100 ms. `HMI_STEP N` steps
+//!   exactly N more ticks as fast as possible, then the node is paused again; `resume` returns
+//!   to the mode before the pause (`--time paused` resumes to realtime at `--speed`). The
+//!   wall-clock watchdog is suspended while paused.
+//! - `lockstep`: see below.
+//!
+//! Every change (`HMI_SET_TIME_MODE`) is answered at once with the first tick the new mode
+//! governs, published as an `EVENT_TIME_MODE` event, and restarts the deadline clock from now
+//! (no burst, no counted misses for the time spent paused or waiting); a remote controller gets
+//! a fresh watchdog period. An operator's *model* command (start, fault, load …) that arrives
+//! while the loop is idle (paused, or waiting in lockstep) is held and latched at the next tick
+//! that is stepped; its reply (the model's verdict with that tick) comes then — so while paused
+//! it comes after the next `step`/`resume`, and a client must wait that long. The node's own
+//! requests (time mode, step, snapshot, ping, play scenario) are answered at once in any mode.
+//!
+//! # Lockstep protocol (for controllers)
+//!
+//! 1. The node steps tick k only once a valid `ControlCommand` for k has arrived: `for_tick ==
+//!    k`, or `for_tick == FOR_NEXT_TICK` (received while the node waits for k, it is for k).
+//!    Commands for later ticks (up to `max_ahead_ticks`) may be sent early; they wait. The last
+//!    command received for a tick wins. Invalid commands, or ones for a tick already stepped,
+//!    are rejected (counted in `Status`, an `EVENT_CONTROL_REJECTED`) and release nothing.
+//! 2. After stepping k the node publishes `Sample` k (and `Truth`, `Status`, the `tick`
+//!    notification). A controller answers sample k with its command for tick k + 1.
+//! 3. The first tick s (0, or a snapshot's tick) has no sample to answer: before waiting for
+//!    it, the node publishes a "ready" `Status` (history 1, so a late subscriber gets it) with
+//!    `time_mode == TIME_LOCKSTEP` and `health.ticks == s`. A controller starts by sending
+//!    either `for_tick = FOR_NEXT_TICK` or `for_tick = status.health.ticks`. (A controller that
+//!    (re)connects mid-run does the same, or answers the newest sample k with k + 1.)
+//! 4. The heartbeat must change from command to command, as in realtime.
+//! 5. Timeout (`--lockstep-timeout`, default 1 s of wall time; it takes the watchdog's part in
+//!    lockstep): when no command for k arrives in time, the node steps k anyway, without a new
+//!    frame (the one latched last stays in force). In remote control it latches
+//!    `WatchdogExpired` at k (every drive trips, cause "controller watchdog"), once. It then
+//!    waits for k + 1 the same way, so without a controller the node goes on stepping at one
+//!    tick per timeout (publishing, serving the HMI, reaching `--duration` eventually). The
+//!    first command that releases a tick again latches `ControllerAlive` at that tick; the
+//!    drives stay tripped until the operator's reset (and, in remote control, the
+//!    controller's new contactor requests).
+//! 6. In local control lockstep paces the same way (a controller, or a test, releases each
+//!    tick); the model ignores the frames and a timeout trips nothing.
+//!
+//! With the same params, seed and controller (a deterministic function of the samples), two
+//! lockstep runs publish bit-identical samples, whatever the machine's load.
+//!
+//! # Recording and snapshots
+//!
+//! See [`crate::recorder`]. `NodeOptions::record`: every latched input in apply order
+//! (`Record::Input`: timeline, HMI, controller frames, `WatchdogExpired`, `ControllerAlive`),
+//! with `samples` every published sample, then `Record::End`. `HMI_SNAPSHOT`: the state at the
+//! tick boundary T after the tick in progress (at once when idle), written off the loop thread;
+//! the reply (tick T) comes once the file is written. `NodeOptions::from_snapshot` continues
+//! from one: the timeline's ticks are absolute, those before T are skipped (they are in the
+//! snapshot).
 
 mod ports;
 mod tick;
 
 use crate::error::BusError;
 use crate::health::{self, HealthStats};
+use crate::recorder::{self, RecordOptions, RecordingSummary};
 use crate::rt::{self, RtGrant, RtRequest};
 use crate::services::{self, node_name};
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 use sim_core::command::ControlMode;
+use sim_core::recording::Header;
 use sim_core::scenario::TimedCommand;
+use sim_core::snapshot::Snapshot;
 use sim_core::{Command, Params};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-/// How the node paces its ticks.
+/// How the node paces its ticks (at the start; HMI requests change it at run time).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum TimeMode {
     /// On wall-clock deadlines, `speed` sim seconds per wall second.
     Realtime { speed: f64 },
     /// As fast as possible.
     Afap,
+    /// Tick k only once the controller's command for k has arrived (or the lockstep timeout
+    /// expired): see the module docs.
+    Lockstep,
+    /// Nothing stepped until `HMI_STEP`; `resume` continues in realtime at `speed`.
+    Paused { speed: f64 },
+}
+
+impl TimeMode {
+    /// `realtime`, `afap`, `lockstep` or `paused` (as in recordings' headers).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Realtime { .. } => "realtime",
+            Self::Afap => "afap",
+            Self::Lockstep => "lockstep",
+            Self::Paused { .. } => "paused",
+        }
+    }
 }
 
 /// Highest `realtime` speed factor.
@@ -52,6 +141,15 @@ pub struct NodeOptions {
     pub max_ahead_ticks: u64,
     /// Wait for this many `samples` subscribers before tick 0 (recorders that must see it).
     pub wait_subscribers: usize,
+    /// Lockstep: how long (wall time) the node waits for the controller's command for a tick
+    /// before it steps without it (and, in remote control, trips the watchdog).
+    pub lockstep_timeout_ns: u64,
+    /// Record the run into a file.
+    pub record: Option<RecordOptions>,
+    /// Continue from this snapshot (the bytes of a snapshot file): its params and seed replace
+    /// the `params` argument and `seed`; the run starts at its tick, the timeline's ticks are
+    /// absolute and those before it are skipped.
+    pub from_snapshot: Option<Vec<u8>>,
     /// No notes on stderr.
     pub quiet: bool,
     /// Called on the loop thread right before the first tick and right after the last (for
@@ -68,7 +166,7 @@ pub enum LoopEdge {
 
 impl NodeOptions {
     /// Defaults: realtime ×1, local control, seed 1, forever, full real-time request, 100 ms
-    /// watchdog, 1000 ticks ahead.
+    /// watchdog, 1 s lockstep timeout, 1000 ticks ahead, no recording, a fresh start.
     pub fn new(instance: &str) -> Self {
         Self {
             instance: instance.to_owned(),
@@ -81,6 +179,9 @@ impl NodeOptions {
             watchdog_ns: 100_000_000,
             max_ahead_ticks: 1000,
             wait_subscribers: 0,
+            lockstep_timeout_ns: 1_000_000_000,
+            record: None,
+            from_snapshot: None,
             quiet: false,
             on_loop_edge: None,
         }
@@ -88,7 +189,7 @@ impl NodeOptions {
 
     fn validate(&self) -> Result<(), BusError> {
         services::validate_instance(&self.instance)?;
-        if let TimeMode::Realtime { speed } = self.time
+        if let TimeMode::Realtime { speed } | TimeMode::Paused { speed } = self.time
             && !(speed.is_finite() && speed > 0.0 && speed <= MAX_SPEED)
         {
             return Err(BusError::InvalidSetting(format!(
@@ -102,6 +203,9 @@ impl NodeOptions {
         }
         if self.watchdog_ns == 0 {
             return Err(BusError::InvalidSetting("the watchdog time must be above 0".into()));
+        }
+        if self.lockstep_timeout_ns == 0 {
+            return Err(BusError::InvalidSetting("the lockstep timeout must be above 0".into()));
         }
         Ok(())
     }
@@ -127,10 +231,19 @@ pub struct NodeReport {
     pub wall_ns: u64,
     /// Process CPU time during the loop, ns.
     pub cpu_ns: u64,
+    /// The tick the run started at (0, or the snapshot's).
+    pub start_tick: u64,
     pub misses: u64,
     pub longest_miss_run: u64,
     pub overruns: u64,
+    /// Health records the helper never saw.
     pub dropped_records: u64,
+    /// Lockstep waits that timed out.
+    pub lockstep_timeouts: u64,
+    /// Snapshots written on operators' requests.
+    pub snapshots: u64,
+    /// What the recording holds (with `NodeOptions::record`).
+    pub recording: Option<RecordingSummary>,
     pub rejected_commands: u64,
     pub publish_failures: u64,
     /// Events published (every latched command, rejection and trip).
@@ -200,16 +313,43 @@ pub fn run(
         .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
         .create::<ipc::Service>()
         .map_err(|e| BusError::iceoryx("cannot create the iceoryx2 node", e))?;
+    let mut sim = match &opts.from_snapshot {
+        Some(bytes) => Snapshot::from_bytes(bytes)
+            .and_then(Snapshot::restore)
+            .map_err(|e| BusError::InvalidSetting(format!("cannot continue from the snapshot: {e}")))?,
+        None => sim_core::Simulation::new(params, opts.seed),
+    };
+    let start_tick = sim.tick();
+    let header = opts.record.as_ref().map(|r| Header {
+        tool_version: env!("CARGO_PKG_VERSION").to_owned(),
+        params: sim.params().clone(),
+        seed: sim.seed(),
+        start_tick,
+        tick_ns: sim.tick_ns(),
+        time_mode: opts.time.name().to_owned(),
+        control_mode: opts.control,
+        snapshot: opts.from_snapshot.clone(),
+        with_samples: r.samples,
+    });
     let ports = ports::NodePorts::create(&node, &opts.instance)?;
 
     let stop = Arc::new(AtomicBool::new(false));
     let (helper, sender) = health::start(stop.clone(), opts.quiet)
         .map_err(|e| BusError::Io { what: "cannot start the helper thread".into(), source: e })?;
+    let (writer, mut record_tx, snapshot_tx) =
+        recorder::start(opts.record.as_ref().zip(header.as_ref()), opts.quiet).map_err(|e| BusError::Io {
+            what: match &opts.record {
+                Some(r) => format!("cannot create the recording {}", r.path.display()),
+                None => "cannot start the writer thread".into(),
+            },
+            source: e,
+        })?;
 
-    let mut sim = sim_core::Simulation::new(params, opts.seed);
-    let mut timeline = opts.timeline.clone();
-    if opts.control == ControlMode::Remote {
-        timeline.push(TimedCommand { tick: 0, command: Command::SetControlMode(ControlMode::Remote) });
+    // Absolute ticks; a run from a snapshot skips what the snapshot already holds.
+    let mut timeline: Vec<TimedCommand> =
+        opts.timeline.iter().filter(|c| c.tick >= start_tick).copied().collect();
+    if opts.control != sim.outputs().control_mode {
+        timeline.push(TimedCommand { tick: start_tick, command: Command::SetControlMode(opts.control) });
     }
     timeline.sort_by_key(|c| c.tick);
     let grant = rt::apply(&opts.rt);
@@ -217,7 +357,17 @@ pub fn run(
     on_ready(&ready);
 
     ports.wait_for_subscribers(opts.wait_subscribers, &stop);
-    let mut lp = tick::Loop::new(&mut sim, &ports, &sender, &stop, opts, &timeline, &grant);
+    let env = tick::Env {
+        ports: &ports,
+        health: &sender,
+        stop: &stop,
+        opts,
+        timeline: &timeline,
+        grant: &grant,
+        recorder: &mut record_tx,
+        snapshots: &snapshot_tx,
+    };
+    let mut lp = tick::Loop::new(&mut sim, env);
     if let Some(f) = opts.on_loop_edge {
         f(LoopEdge::Start);
     }
@@ -225,7 +375,13 @@ pub fn run(
     if let Some(f) = opts.on_loop_edge {
         f(LoopEdge::End);
     }
+    let snapshots = lp.finish();
     drop(lp);
+    let last_tick = sim.tick().max(start_tick + 1) - 1;
+    let checksum = sim.state().checksum();
+    record_tx.finish(last_tick, checksum);
+    drop(snapshot_tx);
+    let recording = writer.finish();
     let health = helper.finish();
     if opts.rt.lock_memory {
         rt::unlock_memory();
@@ -237,10 +393,14 @@ pub fn run(
         sim_time_ns: sim.now_ns(),
         wall_ns: outcome.wall_ns,
         cpu_ns: outcome.cpu_ns,
+        start_tick,
         misses: outcome.misses,
         longest_miss_run: outcome.longest_miss_run,
         overruns: outcome.overruns,
         dropped_records: sender.shared().dropped(),
+        lockstep_timeouts: outcome.lockstep_timeouts,
+        snapshots,
+        recording,
         rejected_commands: outcome.rejected_commands,
         publish_failures: outcome.publish_failures,
         events: outcome.events,
