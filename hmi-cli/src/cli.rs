@@ -64,6 +64,13 @@ pub enum Cmd {
         #[command(subcommand)]
         action: SnapshotCmd,
     },
+    /// Record the live session (from a snapshot, the events and the samples) for `scraper-sim replay`.
+    Record {
+        file: std::path::PathBuf,
+        /// How long to record (wall time).
+        #[arg(long, default_value = "60s")]
+        duration: String,
+    },
     /// Print samples as JSON lines (`--json`) or a table.
     Watch(WatchArgs),
     /// Terminal dashboard: live charts, lamps, run state, faults, loop health and operator keys.

@@ -36,6 +36,9 @@ pub fn run(cli: &Cli) -> Result<()> {
             list_scenarios(cli);
             Ok(())
         }
+        Cmd::Record { file, duration: d } => {
+            crate::record::run(cli, file, Duration::from_nanos(duration("--duration", d)?), timeout)
+        }
         Cmd::Snapshot { action: SnapshotCmd::Save { file } } => {
             // The node writes the file, relative to its own directory: send an absolute path.
             let path =
@@ -104,7 +107,7 @@ fn request_for(cmd: &Cmd) -> Result<(String, HmiRequest, Option<String>)> {
         | Cmd::Fault { action: FaultCmd::List } => {
             unreachable!("handled without a request")
         }
-        Cmd::Scenario { action: ScenarioCmd::List } | Cmd::Snapshot { .. } => {
+        Cmd::Scenario { action: ScenarioCmd::List } | Cmd::Snapshot { .. } | Cmd::Record { .. } => {
             unreachable!("handled without a request")
         }
     })

@@ -9,6 +9,7 @@ mod commands;
 mod monitor;
 mod output;
 mod probe;
+mod record;
 mod status;
 mod watch;
 

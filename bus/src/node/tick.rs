@@ -532,6 +532,10 @@ impl<'a> Loop<'a> {
                     self.rejected += 1;
                     self.last_reject_reason = r.code();
                 }
+            } else {
+                // Any other command may change what the model's latched frame is (a reset
+                // clears it), so the next frame must be published even if it repeats.
+                self.last_control = None;
             }
             let e = convert::command_event(&c, &v, k, source, heartbeat);
             self.publish_event(e);
@@ -542,6 +546,8 @@ impl<'a> Loop<'a> {
         };
         for (d, trip) in trips.iter().enumerate() {
             if let (None, Some(t)) = (self.prev_trips[d], *trip) {
+                // A trip clears the model's frame of that drive: publish the next frame again.
+                self.last_control = None;
                 let e = Event {
                     tick: t.tick,
                     kind: EVENT_TRIP,
