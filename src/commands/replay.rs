@@ -70,6 +70,7 @@ pub fn run(_common: &CommonArgs, args: &ReplayArgs) -> Result<()> {
     let mut inputs: BTreeMap<u64, Vec<Command>> = BTreeMap::new();
     let mut samples: BTreeMap<u64, [f64; CHANNELS]> = BTreeMap::new();
     let mut dropped = 0;
+    let mut end = None;
     for r in &rec.records {
         match r {
             Record::Input { tick, command } => inputs.entry(*tick).or_default().push(*command),
@@ -77,7 +78,7 @@ pub fn run(_common: &CommonArgs, args: &ReplayArgs) -> Result<()> {
                 samples.insert(*tick, *measured);
             }
             Record::Dropped { records, .. } => dropped += records,
-            Record::End { .. } => {}
+            Record::End { last_tick, state_checksum } => end = Some((*last_tick, *state_checksum)),
         }
     }
     if args.verify && !h.with_samples {
@@ -126,6 +127,11 @@ pub fn run(_common: &CommonArgs, args: &ReplayArgs) -> Result<()> {
     if let Some(w) = writer {
         w.finish(&h.params)?;
     }
+    // A clean recording ends with the node's state checksum: the replay must land on it too.
+    let checksum_matches = end.map(|(last, sum)| sim.tick() == last + 1 && sim.state().checksum() == sum);
+    if !args.json && end.is_none() && rec.damage.is_none() {
+        eprintln!("note: {}: no end record (the run did not stop cleanly, or was recorded by scraper-hmi)", args.file.display());
+    }
     let ticks = sim.tick() - h.start_tick;
     if args.json {
         let diff = first_difference.as_ref().map(|d| {
@@ -134,7 +140,8 @@ pub fn run(_common: &CommonArgs, args: &ReplayArgs) -> Result<()> {
         println!(
             "{}",
             serde_json::json!({"ticks": ticks, "samples_compared": verified, "identical": first_difference.is_none(),
-                "first_difference": diff, "damage": rec.damage.as_ref().map(|d| d.to_string())})
+                "first_difference": diff, "damage": rec.damage.as_ref().map(|d| d.to_string()),
+                "end_checksum_matches": checksum_matches})
         );
     } else {
         println!("replayed {ticks} ticks; {verified} recorded samples compared");
@@ -150,8 +157,11 @@ pub fn run(_common: &CommonArgs, args: &ReplayArgs) -> Result<()> {
             d.replayed.to_bits()
         );
     }
+    if args.verify && checksum_matches == Some(false) {
+        bail!("replay ends with another state checksum than the recorded run");
+    }
     if args.verify && !args.json {
-        println!("bit-identical: every recorded sample matches");
+        println!("bit-identical: every recorded sample matches{}", if checksum_matches == Some(true) { ", and the final state checksum" } else { "" });
     }
     Ok(())
 }
