@@ -153,12 +153,12 @@ fn bad_fields_exit_2_naming_file_field_and_range() {
         (
             "negative-positive-only",
             edit("stiffness_nm_per_rad = 2100.0", "stiffness_nm_per_rad = -1.0"),
-            vec!["shaft.stiffness_nm_per_rad = -1", "allowed 0 < x ≤ 1000000000"],
+            vec!["shaft.stiffness_nm_per_rad = -1", "allowed 1 ≤ x ≤ 1000000000"],
         ),
         (
             "zero-positive-only",
             edit("rated_current_a = 268.0", "rated_current_a = 0.0"),
-            vec!["motor.rated_current_a = 0", "allowed 0 < x ≤ 100000"],
+            vec!["motor.rated_current_a = 0", "allowed 1 ≤ x ≤ 100000"],
         ),
         (
             "too-large",
@@ -236,7 +236,6 @@ fn empty_binary_and_odd_files_exit_2_with_one_line() {
 /// Wrong-typed values are refused, but the message names only the section (`gearbox: invalid
 /// type: string "thirteen", expected f64`), not the field nor its allowed range.
 #[test]
-#[ignore = "bug: a wrong-typed value names its section, not the field and its allowed range (load.rs check_section)"]
 fn wrong_typed_fields_name_the_field_and_what_is_allowed() {
     let d = TempDir::new("types");
     let cases: Vec<(&str, Vec<u8>, Vec<&str>)> = vec![
@@ -282,7 +281,6 @@ fn wrong_typed_fields_name_the_field_and_what_is_allowed() {
 /// A positive field accepts any x > 0, subnormals included, and the plant divides by it: the
 /// run goes on with NaN in its outputs (see sim-core/tests/config_props.rs for the list).
 #[test]
-#[ignore = "bug: validate.rs accepts tiny positive values (5e-324) that make the outputs NaN"]
 fn a_subnormal_rated_current_is_refused() {
     let d = TempDir::new("subnormal");
     let f = d.file("tiny.toml", &edit("rated_current_a = 268.0", "rated_current_a = 5e-324"));
@@ -292,7 +290,6 @@ fn a_subnormal_rated_current_is_refused() {
 /// Names are echoed as written: a quoted key may hold a carriage return or an escape sequence,
 /// which reaches the terminal (the line break alone is replaced by `common::one_line`).
 #[test]
-#[ignore = "bug: control characters of a quoted key reach stderr unescaped (load.rs, common::one_line)"]
 fn control_characters_in_names_do_not_reach_the_terminal() {
     let d = TempDir::new("controls");
     for (name, key) in

@@ -115,7 +115,6 @@ fn a_node_killed_mid_recording_leaves_a_readable_recording() {
 /// Whole frames but no end record: the run did not end cleanly, and replay should say so (it
 /// says nothing when the kill fell between two frames, which is the usual case).
 #[test]
-#[ignore = "bug: replay says nothing about a recording that lacks its end record (node killed between frames)"]
 fn a_recording_cut_between_frames_says_it_is_incomplete() {
     let instance = unique_instance("recend");
     let killed = temp("noend");

@@ -79,7 +79,12 @@ impl fmt::Display for WireError {
             }
             Self::NonFinite { field } => write!(f, "{field} is not a finite number"),
             Self::OutOfRange { field, value, min, max } => {
-                write!(f, "{field} = {value} out of range: allowed {min} ≤ x ≤ {max}")
+                // Huge values in exponent form, so that the allowed range fits the reply.
+                if value.abs() >= 1.0e9 {
+                    write!(f, "{field} = {value:e} out of range: allowed {min} ≤ x ≤ {max}")
+                } else {
+                    write!(f, "{field} = {value} out of range: allowed {min} ≤ x ≤ {max}")
+                }
             }
             Self::UnknownRequest { kind } => write!(f, "unknown request kind {kind}"),
             Self::UnknownFault { code } => write!(f, "unknown fault code {code}: allowed 1 (U1) … 8 (PL)"),

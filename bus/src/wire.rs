@@ -450,12 +450,15 @@ pub fn fixed_text<const N: usize>(s: &str) -> [u8; N] {
 pub struct FixedWriter<'a> {
     buf: &'a mut [u8],
     len: usize,
+    /// Set at the first character that did not fit: nothing after it is written, so a cut
+    /// text is always a prefix of the whole.
+    cut: bool,
 }
 
 impl<'a> FixedWriter<'a> {
     pub fn new(buf: &'a mut [u8]) -> Self {
         buf.fill(0);
-        Self { buf, len: 0 }
+        Self { buf, len: 0, cut: false }
     }
 
     pub fn len(&self) -> usize {
@@ -471,7 +474,8 @@ impl core::fmt::Write for FixedWriter<'_> {
     fn write_str(&mut self, s: &str) -> core::fmt::Result {
         for c in s.chars() {
             let n = c.len_utf8();
-            if self.len + n > self.buf.len() {
+            if self.cut || self.len + n > self.buf.len() {
+                self.cut = true;
                 return Ok(());
             }
             c.encode_utf8(&mut self.buf[self.len..self.len + n]);

@@ -366,7 +366,6 @@ proptest! {
 
     /// A long reason is cut at a character boundary, never garbled.
     #[test]
-    #[ignore = "bug: FixedWriter skips a character that does not fit but writes later, shorter ones"]
     fn a_cut_reason_is_a_prefix_of_the_full_one(req in hmi_request(), now_ns in 0u64..(1 << 62)) {
         if let Err(e) = convert::hmi_action(&req, now_ns) {
             check_reply_is_a_prefix(&e)?;
@@ -376,7 +375,6 @@ proptest! {
 
 /// The example the fuzzer found: `… allowed 0 ≤ x ≤ 2` arrives as `… allowed 0 ≤ x 2`.
 #[test]
-#[ignore = "bug: FixedWriter skips a character that does not fit but writes later, shorter ones"]
 fn a_huge_load_target_is_refused_with_an_intact_reason() {
     let e = convert::hmi_action(&HmiRequest::set_load(-6.626705961424969e47, 0), 0).unwrap_err();
     let text = convert::reply(1, 1, Err((e.code(), 0.0, &e))).reason_text();

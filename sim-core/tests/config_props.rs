@@ -393,7 +393,6 @@ fn the_base_file_is_accepted_and_its_value_lines_are_found() {
 
 /// Names with line breaks (quoted TOML keys may hold any character) are echoed verbatim.
 #[test]
-#[ignore = "bug: a quoted key with a line break makes the error two lines (load.rs echoes names unescaped)"]
 fn names_with_line_breaks_still_give_one_line() {
     for text in [
         format!("\"a\\nb\" = 1\n{BASE}"),
@@ -409,7 +408,6 @@ fn names_with_line_breaks_still_give_one_line() {
 
 /// Accepted values that the plant cannot integrate: tiny positive values pass `x > 0` checks.
 #[test]
-#[ignore = "bug: validate.rs accepts tiny positive values that give NaN/inf outputs or a numerical fault"]
 fn accepted_extremes_simulate_finitely() {
     let cases = [
         ("motor", "rated_current_a", "5e-324"),

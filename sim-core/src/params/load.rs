@@ -76,7 +76,7 @@ fn from_table(mut table: toml::Table, file: &str) -> Result<Params, ConfigError>
     if let Some(unknown) = table.keys().find(|k| !SECTIONS.contains(&k.as_str())) {
         return Err(ConfigError::Field {
             file: file.to_string(),
-            field: unknown.clone(),
+            field: clean(unknown),
             reason: format!("unknown section; expected one of {}", SECTIONS.join(", ")),
         });
     }
@@ -95,21 +95,119 @@ fn from_table(mut table: toml::Table, file: &str) -> Result<Params, ConfigError>
                 reason: "expected a [section] table".into(),
             });
         }
+        if let Some(t) = table.get_mut(name).and_then(|v| v.as_table_mut()) {
+            check_types(name, t, file)?;
+        }
+        let section = &table[name];
         // Deserialise the section alone first: its error then carries the section's name.
         let single: toml::Table = [(name.to_string(), section.clone())].into_iter().collect();
         if let Err(e) = check_section(name, single) {
             return Err(ConfigError::Field {
                 file: file.to_string(),
-                field: name.to_string(),
-                reason: e.message().replace('\n', " ").trim().to_string(),
+                field: blame(name, section).map_or_else(|| clean(name), |k| format!("{name}.{}", clean(&k))),
+                reason: clean(e.message().trim()),
             });
         }
     }
     let value = toml::Value::Table(std::mem::take(&mut table));
-    value.try_into::<Params>().map_err(|e| ConfigError::Syntax {
-        file: file.to_string(),
-        reason: e.message().replace('\n', " ").trim().to_string(),
-    })
+    value
+        .try_into::<Params>()
+        .map_err(|e| ConfigError::Syntax { file: file.to_string(), reason: clean(e.message().trim()) })
+}
+
+/// Names and messages may hold any character (quoted TOML keys): escape the control ones, so an
+/// error stays one line and never drives the terminal.
+fn clean(s: &str) -> String {
+    s.chars().map(|c| if c.is_control() { c.escape_debug().to_string() } else { c.to_string() }).collect()
+}
+
+/// The field whose default value makes a failing section deserialise, if one does.
+fn blame(section: &str, value: &toml::Value) -> Option<String> {
+    let defaults: toml::Table = super::DEFAULT_TOML.parse().expect("the built-in config parses");
+    let def = defaults.get(section)?.as_table()?;
+    let user = value.as_table()?;
+    user.keys()
+        .find(|k| {
+            let Some(d) = def.get(*k) else { return false };
+            let mut fixed = user.clone();
+            fixed.insert((*k).clone(), d.clone());
+            let single: toml::Table =
+                [(section.to_string(), toml::Value::Table(fixed))].into_iter().collect();
+            check_section(section, single).is_ok()
+        })
+        .cloned()
+}
+
+/// The kind of a TOML value, for messages.
+fn kind(v: &toml::Value) -> String {
+    match v {
+        toml::Value::String(s) => format!("a string ({:?})", clean(s)),
+        toml::Value::Integer(i) => format!("an integer ({i})"),
+        toml::Value::Float(f) => format!("a number ({f})"),
+        toml::Value::Boolean(b) => format!("a boolean ({b})"),
+        toml::Value::Datetime(_) => "a date".into(),
+        toml::Value::Array(_) => "an array".into(),
+        toml::Value::Table(_) => "a table".into(),
+    }
+}
+
+/// What a field allows, from the validation itself: the default set with this one field made
+/// invalid names its range.
+fn allowed(section: &str, key: &str, integer: bool) -> String {
+    let mut t: toml::Table = super::DEFAULT_TOML.parse().expect("the built-in config parses");
+    let bad = if integer { toml::Value::Integer(i64::from(u32::MAX)) } else { toml::Value::Float(f64::NAN) };
+    if let Some(s) = t.get_mut(section).and_then(|v| v.as_table_mut()) {
+        s.insert(key.to_string(), bad);
+    }
+    let p: Result<Params, _> = toml::Value::Table(t).try_into();
+    match p.ok().map(|p| p.validate("")) {
+        Some(Err(ConfigError::OutOfRange { field, allowed, .. })) if field == format!("{section}.{key}") => {
+            allowed
+        }
+        _ if integer => "an integer".into(),
+        _ => "a number".into(),
+    }
+}
+
+/// Checks each value's type against the default set's: one error naming the field and what it
+/// allows. An integer in a float field is taken as that number.
+fn check_types(section: &str, t: &mut toml::Table, file: &str) -> Result<(), ConfigError> {
+    let defaults: toml::Table = super::DEFAULT_TOML.parse().expect("the built-in config parses");
+    let Some(def) = defaults.get(section).and_then(|v| v.as_table()) else { return Ok(()) };
+    for (key, value) in t.iter_mut() {
+        let Some(d) = def.get(key) else { continue };
+        let field = format!("{section}.{}", clean(key));
+        let wrong = |expected: &str| ConfigError::Field {
+            file: file.to_string(),
+            field: field.clone(),
+            reason: format!("expected {expected}, found {}", kind(value)),
+        };
+        match (d, &*value) {
+            (toml::Value::Float(_), toml::Value::Integer(i)) => *value = toml::Value::Float(*i as f64),
+            (toml::Value::Float(_), toml::Value::Float(_)) => {}
+            (toml::Value::Float(_), _) => {
+                return Err(wrong(&format!("a number: allowed {}", allowed(section, key, false))));
+            }
+            (toml::Value::Integer(_), toml::Value::Integer(i)) if u32::try_from(*i).is_err() => {
+                return Err(ConfigError::OutOfRange {
+                    file: file.to_string(),
+                    field,
+                    value: i.to_string(),
+                    allowed: allowed(section, key, true),
+                });
+            }
+            (toml::Value::Integer(_), toml::Value::Integer(_)) => {}
+            (toml::Value::Integer(_), _) => {
+                return Err(wrong(&format!("an integer: allowed {}", allowed(section, key, true))));
+            }
+            (toml::Value::Boolean(_), toml::Value::Boolean(_)) => {}
+            (toml::Value::Boolean(_), _) => return Err(wrong("true or false")),
+            (toml::Value::String(_), toml::Value::String(_)) => {}
+            (toml::Value::String(_), _) => return Err(wrong("a string")),
+            _ => {}
+        }
+    }
+    Ok(())
 }
 
 /// Deserialises one section into its own type, to get that section's error.
@@ -171,7 +269,7 @@ fn parse_value(raw: &str, old: &toml::Value) -> Result<toml::Value, String> {
 
 /// One line from toml's multi-line error: "line L, column C: message".
 fn one_line_toml_error(e: &toml::de::Error, text: &str) -> String {
-    let msg = e.message().replace('\n', " ").trim().to_string();
+    let msg = clean(e.message().trim());
     match e.span() {
         Some(span) => {
             let before = &text[..span.start.min(text.len())];

@@ -66,30 +66,30 @@ impl Params {
     pub fn validate(&self, file: &str) -> Result<(), ConfigError> {
         let c = Check { file };
         let s = &self.supply;
-        c.positive("supply.line_voltage_v", s.line_voltage_v, 20_000.0)?;
+        c.real("supply.line_voltage_v", s.line_voltage_v, 1.0, 20_000.0, false)?;
         c.real("supply.frequency_hz", s.frequency_hz, 1.0, 400.0, false)?;
         c.real("supply.phase_angle_rad", s.phase_angle_rad, -7.0, 7.0, false)?;
 
         let m = &self.motor;
         c.int("motor.rotor_cages", m.rotor_cages, 1, 2)?;
-        c.positive("motor.stator_resistance_ohm", m.stator_resistance_ohm, 100.0)?;
-        c.positive("motor.stator_leakage_inductance_h", m.stator_leakage_inductance_h, 1.0)?;
-        c.positive("motor.magnetising_inductance_h", m.magnetising_inductance_h, 10.0)?;
+        c.real("motor.stator_resistance_ohm", m.stator_resistance_ohm, 1.0e-4, 100.0, false)?;
+        c.real("motor.stator_leakage_inductance_h", m.stator_leakage_inductance_h, 1.0e-6, 1.0, false)?;
+        c.real("motor.magnetising_inductance_h", m.magnetising_inductance_h, 1.0e-4, 10.0, false)?;
         c.non_negative("motor.rotor_common_leakage_inductance_h", m.rotor_common_leakage_inductance_h, 1.0)?;
-        c.positive("motor.cage1_resistance_ohm", m.cage1_resistance_ohm, 100.0)?;
-        c.positive("motor.cage1_leakage_inductance_h", m.cage1_leakage_inductance_h, 1.0)?;
+        c.real("motor.cage1_resistance_ohm", m.cage1_resistance_ohm, 1.0e-4, 100.0, false)?;
+        c.real("motor.cage1_leakage_inductance_h", m.cage1_leakage_inductance_h, 1.0e-6, 1.0, false)?;
         if m.rotor_cages == 2 {
-            c.positive("motor.cage2_resistance_ohm", m.cage2_resistance_ohm, 100.0)?;
-            c.positive("motor.cage2_leakage_inductance_h", m.cage2_leakage_inductance_h, 1.0)?;
+            c.real("motor.cage2_resistance_ohm", m.cage2_resistance_ohm, 1.0e-4, 100.0, false)?;
+            c.real("motor.cage2_leakage_inductance_h", m.cage2_leakage_inductance_h, 1.0e-6, 1.0, false)?;
         } else {
             c.non_negative("motor.cage2_resistance_ohm", m.cage2_resistance_ohm, 100.0)?;
             c.non_negative("motor.cage2_leakage_inductance_h", m.cage2_leakage_inductance_h, 1.0)?;
         }
         c.int("motor.pole_pairs", m.pole_pairs, 1, 12)?;
-        c.positive("motor.rotor_inertia_kg_m2", m.rotor_inertia_kg_m2, 1000.0)?;
-        c.positive("motor.rated_current_a", m.rated_current_a, 100_000.0)?;
-        c.positive("motor.rated_torque_nm", m.rated_torque_nm, 1.0e6)?;
-        c.positive("motor.rated_speed_rad_s", m.rated_speed_rad_s, 1000.0)?;
+        c.real("motor.rotor_inertia_kg_m2", m.rotor_inertia_kg_m2, 0.5, 1000.0, false)?;
+        c.real("motor.rated_current_a", m.rated_current_a, 1.0, 100_000.0, false)?;
+        c.real("motor.rated_torque_nm", m.rated_torque_nm, 1.0, 1.0e6, false)?;
+        c.real("motor.rated_speed_rad_s", m.rated_speed_rad_s, 1.0, 1000.0, false)?;
         c.real("motor.rated_slip", m.rated_slip, 0.0, 0.5, true)?;
 
         let k = &self.coupling;
@@ -101,31 +101,37 @@ impl Params {
             k.stall_torque_ratio * k.nominal_slip < 1.0,
             "stall_torque_ratio × nominal_slip < 1",
         )?;
-        c.positive("coupling.epsilon_rad_s", k.epsilon_rad_s, 1.0)?;
-        c.positive("coupling.turbine_inertia_kg_m2", k.turbine_inertia_kg_m2, 1000.0)?;
+        c.real("coupling.epsilon_rad_s", k.epsilon_rad_s, 1.0e-6, 1.0, false)?;
+        c.real("coupling.turbine_inertia_kg_m2", k.turbine_inertia_kg_m2, 0.1, 1000.0, false)?;
         c.real("coupling.initial_fill", k.initial_fill, 0.0, 1.0, true)?;
-        c.positive("coupling.fill_time_constant_s", k.fill_time_constant_s, 1000.0)?;
+        c.real("coupling.fill_time_constant_s", k.fill_time_constant_s, 0.01, 1000.0, false)?;
         c.non_negative("coupling.fill_speed_threshold_rad_s", k.fill_speed_threshold_rad_s, 1000.0)?;
 
-        c.positive("shaft.stiffness_nm_per_rad", self.shaft.stiffness_nm_per_rad, 1.0e9)?;
-        c.non_negative("shaft.damping_nm_s_per_rad", self.shaft.damping_nm_s_per_rad, 1.0e6)?;
+        c.real("shaft.stiffness_nm_per_rad", self.shaft.stiffness_nm_per_rad, 1.0, 1.0e9, false)?;
+        c.non_negative("shaft.damping_nm_s_per_rad", self.shaft.damping_nm_s_per_rad, 1.0e3)?;
 
         let g = &self.gearbox;
         c.real("gearbox.ratio", g.ratio, 1.0, 200.0, false)?;
         c.real("gearbox.efficiency", g.efficiency, 0.5, 1.0, false)?;
-        c.positive("gearbox.efficiency_smoothing_torque_nm", g.efficiency_smoothing_torque_nm, 1.0e4)?;
-        c.positive("gearbox.sprocket_radius_m", g.sprocket_radius_m, 2.0)?;
-        c.positive("gearbox.sprocket_inertia_kg_m2", g.sprocket_inertia_kg_m2, 1000.0)?;
+        c.real(
+            "gearbox.efficiency_smoothing_torque_nm",
+            g.efficiency_smoothing_torque_nm,
+            0.01,
+            1.0e4,
+            false,
+        )?;
+        c.real("gearbox.sprocket_radius_m", g.sprocket_radius_m, 0.01, 2.0, false)?;
+        c.real("gearbox.sprocket_inertia_kg_m2", g.sprocket_inertia_kg_m2, 0.01, 1000.0, false)?;
 
         let ch = &self.chain;
         c.real("chain.length_m", ch.length_m, 1.0, 1000.0, false)?;
         c.int("chain.nodes_per_tendon", ch.nodes_per_tendon, 2, 200)?;
-        c.positive("chain.axial_stiffness_n", ch.axial_stiffness_n, 1.0e11)?;
+        c.real("chain.axial_stiffness_n", ch.axial_stiffness_n, 1.0e3, 1.0e11, false)?;
         c.non_negative("chain.pretension_n", ch.pretension_n, 1.0e7)?;
-        c.positive("chain.chain_mass_kg_per_m", ch.chain_mass_kg_per_m, 1000.0)?;
+        c.real("chain.chain_mass_kg_per_m", ch.chain_mass_kg_per_m, 0.1, 1000.0, false)?;
         c.int("chain.chains_per_tendon", ch.chains_per_tendon, 1, 4)?;
         c.non_negative("chain.scraper_mass_kg", ch.scraper_mass_kg, 1000.0)?;
-        c.positive("chain.scraper_pitch_m", ch.scraper_pitch_m, 100.0)?;
+        c.real("chain.scraper_pitch_m", ch.scraper_pitch_m, 0.1, 100.0, false)?;
         c.non_negative("chain.damping_ratio", ch.damping_ratio, 1.0)?;
 
         c.non_negative("material.mass_kg_per_m", self.material.mass_kg_per_m, 10_000.0)?;
@@ -139,7 +145,7 @@ impl Params {
         // g·a/v_ε must stay inside RK4's stability at h (MODEL.md §8).
         c.real("resistance.smoothing_speed_m_s", r.smoothing_speed_m_s, 0.003, 1.0, false)?;
         c.real("resistance.slope_rad", r.slope_rad, -0.8, 0.8, false)?;
-        c.positive("resistance.gravity_m_s2", r.gravity_m_s2, 30.0)?;
+        c.real("resistance.gravity_m_s2", r.gravity_m_s2, 0.1, 30.0, false)?;
 
         let t = &self.transducers;
         c.real("transducers.snr_db", t.snr_db, -20.0, 200.0, false)?;
@@ -173,18 +179,18 @@ impl Params {
         )?;
 
         let p = &self.protection;
-        c.positive("protection.short_circuit_a", p.short_circuit_a, 1.0e6)?;
-        c.positive("protection.instantaneous_a", p.instantaneous_a, 1.0e6)?;
-        c.positive("protection.overload_pickup_a", p.overload_pickup_a, 1.0e6)?;
-        c.positive("protection.thermal_time_constant_s", p.thermal_time_constant_s, 1.0e5)?;
+        c.real("protection.short_circuit_a", p.short_circuit_a, 1.0, 1.0e6, false)?;
+        c.real("protection.instantaneous_a", p.instantaneous_a, 1.0, 1.0e6, false)?;
+        c.real("protection.overload_pickup_a", p.overload_pickup_a, 1.0, 1.0e6, false)?;
+        c.real("protection.thermal_time_constant_s", p.thermal_time_constant_s, 1.0, 1.0e5, false)?;
         c.real("protection.thermal_reset_fraction", p.thermal_reset_fraction, 0.0, 1.0, true)?;
-        c.positive("protection.definite_time_s", p.definite_time_s, 3600.0)?;
+        c.real("protection.definite_time_s", p.definite_time_s, 0.001, 3600.0, false)?;
         c.real("protection.asymmetry_ratio", p.asymmetry_ratio, 0.0, 1.0, true)?;
-        c.positive("protection.asymmetry_delay_s", p.asymmetry_delay_s, 3600.0)?;
+        c.real("protection.asymmetry_delay_s", p.asymmetry_delay_s, 0.001, 3600.0, false)?;
         c.non_negative("protection.asymmetry_min_current_ratio", p.asymmetry_min_current_ratio, 10.0)?;
 
         c.real("breaker.undervoltage_ratio", self.breaker.undervoltage_ratio, 0.0, 1.0, false)?;
-        c.positive("breaker.undervoltage_delay_s", self.breaker.undervoltage_delay_s, 3600.0)?;
+        c.real("breaker.undervoltage_delay_s", self.breaker.undervoltage_delay_s, 0.001, 3600.0, false)?;
         c.non_negative("sequencer.main_delay_s", self.sequencer.main_delay_s, 600.0)?;
         Ok(())
     }
@@ -200,7 +206,7 @@ mod tests {
         assert!(p.validate("x").is_ok());
         p.shaft.stiffness_nm_per_rad = f64::INFINITY;
         let e = p.validate("x.toml").unwrap_err().to_string();
-        assert_eq!(e, "x.toml: shaft.stiffness_nm_per_rad = inf is out of range: allowed 0 < x ≤ 1000000000");
+        assert_eq!(e, "x.toml: shaft.stiffness_nm_per_rad = inf is out of range: allowed 1 ≤ x ≤ 1000000000");
     }
 
     #[test]
