@@ -34,6 +34,10 @@ type HmiActive = ActiveRequest<ipc::Service, HmiRequest, (), HmiReply, ()>;
 
 /// Controller commands held for a future tick, at most.
 const PENDING_CAPACITY: usize = 256;
+/// Controller commands taken from the `control` service in one tick.
+const MAX_CONTROL_PER_TICK: usize = 256;
+/// Rejected controller commands published as events in one tick (all are counted).
+const MAX_REJECT_EVENTS_PER_TICK: u32 = 8;
 /// Operator commands received while idle, held for the next tick, at most.
 const DEFERRED_CAPACITY: usize = MAX_COMMANDS_PER_TICK;
 /// How long the paused loop sleeps between two looks at the HMI and the controller.
@@ -205,6 +209,9 @@ pub struct Loop<'a> {
     rejected: u64,
     hmi_requests: u64,
     last_reject_reason: u32,
+    /// The tick whose rejections are being published, and how many so far.
+    reject_events_tick: u64,
+    reject_events: u32,
     publish_failures: u64,
     misses: u64,
     miss_run: u64,
@@ -264,6 +271,8 @@ impl<'a> Loop<'a> {
             rejected: 0,
             hmi_requests: 0,
             last_reject_reason: 0,
+            reject_events_tick: 0,
+            reject_events: 0,
             publish_failures: 0,
             misses: 0,
             miss_run: 0,
@@ -651,6 +660,15 @@ impl<'a> Loop<'a> {
     fn reject_control(&mut self, c: &ControlCommand, k: u64, reason: u32) {
         self.rejected += 1;
         self.last_reject_reason = reason;
+        // Every rejection is counted; only the first few of a tick become events.
+        if self.reject_events_tick != k {
+            self.reject_events_tick = k;
+            self.reject_events = 0;
+        }
+        self.reject_events += 1;
+        if self.reject_events > MAX_REJECT_EVENTS_PER_TICK {
+            return;
+        }
         let e = Event {
             tick: k,
             kind: EVENT_CONTROL_REJECTED,
@@ -666,7 +684,9 @@ impl<'a> Loop<'a> {
 
     /// Takes the controller's commands; `k` is the next tick to step, `wake` wall time now.
     fn drain_control(&mut self, k: u64, wake: u64) {
-        loop {
+        // A flooding controller must not cost the loop its period: take at most this many per
+        // tick; what is left waits for the next tick (or is dropped by the safe overflow).
+        for _ in 0..MAX_CONTROL_PER_TICK {
             let c = match self.ports.control.receive() {
                 Ok(Some(s)) => *s.payload(),
                 Ok(None) | Err(_) => break,

@@ -24,10 +24,6 @@ impl Check<'_> {
         })
     }
 
-    fn positive(&self, field: &str, v: f64, hi: f64) -> Result<(), ConfigError> {
-        self.real(field, v, 0.0, hi, true)
-    }
-
     fn non_negative(&self, field: &str, v: f64, hi: f64) -> Result<(), ConfigError> {
         self.real(field, v, 0.0, hi, false)
     }
