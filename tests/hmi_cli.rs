@@ -25,7 +25,8 @@ fn ok_json(instance: &str, args: &[&str]) -> serde_json::Value {
     a.extend_from_slice(args);
     let o = hmi(instance, &a);
     assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
-    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{args:?}: {e}: {}", String::from_utf8_lossy(&o.stdout)))
+    serde_json::from_slice(&o.stdout)
+        .unwrap_or_else(|e| panic!("{args:?}: {e}: {}", String::from_utf8_lossy(&o.stdout)))
 }
 
 fn status(instance: &str) -> serde_json::Value {
@@ -138,7 +139,9 @@ fn commands_take_effect_and_faults_change_the_physics() {
     // Remote control: start/stop become operator commands for the controller.
     ok_json(&inst, &["control", "remote"]);
     ok_json(&inst, &["stop"]);
-    wait_status(&inst, "operator stop shown", |s| s["control_mode"] == "remote" && s["operator_command"] == "stop");
+    wait_status(&inst, "operator stop shown", |s| {
+        s["control_mode"] == "remote" && s["operator_command"] == "stop"
+    });
     drop(bus);
     node.kill();
 }

@@ -11,6 +11,7 @@
 //! Dependency direction: `sim_core` ← `bus`; nothing here knows of terminals or plots.
 
 pub mod client;
+pub mod controller;
 pub mod convert;
 pub mod error;
 pub mod health;

@@ -1,0 +1,232 @@
+"""ctypes mirrors of scraper-sim's wire types (bus/src/wire.rs), for iceoryx2's Python binding.
+
+iceoryx2 connects a Python port to a Rust service only when the payload's type name, size and
+alignment match. The type name comes from each class's ``type_name()`` classmethod (iceoryx2's
+``get_type_name`` asks for it), the size and alignment from ctypes; every padding byte is an
+explicit field, as on the Rust side, so the natural ctypes layout is the ``#[repr(C)]`` one.
+``check_layout.py`` compares every size and offset with ``target/wire-layout.json``, which the
+Rust layout test writes.
+
+Service names are ``scraper/<instance>/<leaf>``; every service carries the attribute
+``wire-version`` = ``WIRE_VERSION``.
+"""
+
+import ctypes
+
+WIRE_VERSION = 1
+WIRE_VERSION_KEY = "wire-version"
+DRIVES = 3
+
+# Leaves of the services under scraper/<instance>/.
+SAMPLES = "samples"
+STATUS = "status"
+CONTROL = "control"
+EVENTS = "events"
+TICK = "tick"
+
+# Environment variables the Rust side reads for its iceoryx2 config (bus/src/services.rs).
+PREFIX_ENV = "SCRAPER_IOX_PREFIX"
+ROOT_ENV = "SCRAPER_IOX_ROOT"
+
+
+def service_name(instance: str, leaf: str) -> str:
+    """``scraper/<instance>/<leaf>``."""
+    return f"scraper/{instance}/{leaf}"
+
+
+def node_name(instance: str) -> str:
+    """The iceoryx2 node name of the simulator serving ``instance``."""
+    return f"scraper-node-{instance}"
+
+
+# ControlCommand.for_tick meaning "latch at the next tick boundary".
+FOR_NEXT_TICK = 2**64 - 1
+
+# Status.control_mode
+CONTROL_LOCAL = 0
+CONTROL_REMOTE = 1
+
+# Status.time_mode
+TIME_REALTIME = 0
+TIME_AFAP = 1
+TIME_PAUSED = 2
+TIME_LOCKSTEP = 3
+
+# Status.run_state (RunState::code)
+RUN_STOPPED = 0
+RUN_STARTING = 1
+RUN_RUNNING = 2
+RUN_STOPPING = 3
+RUN_TRIPPED = 4
+RUN_ESTOP = 5
+
+# Status.operator_command
+OPERATOR_NONE = 0
+OPERATOR_START = 1
+OPERATOR_STOP = 2
+
+# DriveStatus.trip_code (TripKind::code)
+TRIP_NONE = 0
+TRIP_SHORT_CIRCUIT = 1
+TRIP_OVERLOAD = 2
+TRIP_ASYMMETRY = 3
+TRIP_ESTOP = 4
+TRIP_UNDERVOLTAGE = 5
+TRIP_WATCHDOG = 6
+
+# Reason codes of rejected controller commands (Status.last_reject_reason, Event.reason).
+REASON_INVALID = 100
+REASON_PAST_TICK = 102
+REASON_TOO_FAR_AHEAD = 103
+REASON_TOO_MANY = 104
+
+# Event kinds and sources the controller reads.
+EVENT_START = 1
+EVENT_STOP = 2
+EVENT_CONTROL = 9
+EVENT_WATCHDOG_EXPIRED = 10
+EVENT_TRIP = 20
+EVENT_CONTROL_REJECTED = 21
+SOURCE_HMI = 2
+SOURCE_CONTROLLER = 3
+
+
+class Sample(ctypes.Structure):
+    """One transducer sample per tick. ``tick`` k is the tick just stepped; ``sim_time_ns`` is
+    its end, (k + 1)·dt; ``wall_time_ns`` is CLOCK_MONOTONIC at publication."""
+
+    _fields_ = [
+        ("tick", ctypes.c_uint64),
+        ("sim_time_ns", ctypes.c_uint64),
+        ("wall_time_ns", ctypes.c_uint64),
+        ("m_gn", ctypes.c_double),
+        ("m_gp", ctypes.c_double),
+        ("v_n", ctypes.c_double),
+        ("i0", ctypes.c_double),
+        ("i1", ctypes.c_double),
+        ("i2", ctypes.c_double),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "scraper.Sample.v1"
+
+
+class DriveStatus(ctypes.Structure):
+    """One drive's switchgear in ``Status``."""
+
+    _fields_ = [
+        ("control_voltage", ctypes.c_uint8),
+        ("contactor", ctypes.c_uint8),
+        ("trip_code", ctypes.c_uint8),
+        ("_pad", ctypes.c_uint8 * 5),
+        ("trip_value", ctypes.c_double),
+        ("trip_tick", ctypes.c_uint64),
+        ("thermal_fraction", ctypes.c_double),
+        ("current_a", ctypes.c_double),
+        ("motor_speed_rad_s", ctypes.c_double),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "scraper.DriveStatus.v1"
+
+
+class LoopHealth(ctypes.Structure):
+    """Health of the node's real-time loop; ``ticks`` is the index of the next tick to step."""
+
+    _fields_ = [
+        ("lateness_ns", ctypes.c_uint64 * 4),
+        ("compute_ns", ctypes.c_uint64 * 4),
+        ("cycle_ns", ctypes.c_uint64 * 4),
+        ("ticks", ctypes.c_uint64),
+        ("misses", ctypes.c_uint64),
+        ("longest_miss_run", ctypes.c_uint64),
+        ("overruns", ctypes.c_uint64),
+        ("dropped_records", ctypes.c_uint64),
+        ("fifo_granted", ctypes.c_uint8),
+        ("mlock_granted", ctypes.c_uint8),
+        ("affinity_granted", ctypes.c_uint8),
+        ("_pad", ctypes.c_uint8 * 5),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "scraper.LoopHealth.v1"
+
+
+class Status(ctypes.Structure):
+    """Run state, control authority, switchgear and loop health, once per tick."""
+
+    _fields_ = [
+        ("tick", ctypes.c_uint64),
+        ("sim_time_ns", ctypes.c_uint64),
+        ("wall_time_ns", ctypes.c_uint64),
+        ("tick_ns", ctypes.c_uint64),
+        ("seed", ctypes.c_uint64),
+        ("run_state", ctypes.c_uint8),
+        ("control_mode", ctypes.c_uint8),
+        ("time_mode", ctypes.c_uint8),
+        ("estop", ctypes.c_uint8),
+        ("breaker_closed", ctypes.c_uint8),
+        ("numerical_fault", ctypes.c_uint8),
+        ("controller_alive", ctypes.c_uint8),
+        ("_pad", ctypes.c_uint8),
+        ("fault_mask", ctypes.c_uint32),
+        ("operator_command", ctypes.c_uint32),
+        ("controller_request", ctypes.c_uint32),
+        ("last_reject_reason", ctypes.c_uint32),
+        ("speed", ctypes.c_double),
+        ("k_z", ctypes.c_double),
+        ("controller_heartbeat", ctypes.c_uint64),
+        ("rejected_commands", ctypes.c_uint64),
+        ("drives", DriveStatus * DRIVES),
+        ("health", LoopHealth),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "scraper.Status.v1"
+
+
+class Event(ctypes.Structure):
+    """What the node latched or saw, with its tick of effect."""
+
+    _fields_ = [
+        ("tick", ctypes.c_uint64),
+        ("seq", ctypes.c_uint64),
+        ("kind", ctypes.c_uint16),
+        ("source", ctypes.c_uint8),
+        ("accepted", ctypes.c_uint8),
+        ("reason", ctypes.c_uint32),
+        ("arg0", ctypes.c_uint64),
+        ("arg1", ctypes.c_uint64),
+        ("value", ctypes.c_double),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "scraper.Event.v1"
+
+
+class ControlCommand(ctypes.Structure):
+    """A remote controller's command: latched before tick ``for_tick`` is stepped; the heartbeat
+    must change from command to command; per drive 0 or 1 (anything else is rejected)."""
+
+    _fields_ = [
+        ("for_tick", ctypes.c_uint64),
+        ("heartbeat", ctypes.c_uint64),
+        ("control_voltage", ctypes.c_uint8 * DRIVES),
+        ("contactor", ctypes.c_uint8 * DRIVES),
+        ("_pad", ctypes.c_uint8 * 2),
+        ("operator_request", ctypes.c_uint32),
+        ("_pad2", ctypes.c_uint32),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "scraper.ControlCommand.v1"
+
+
+# Every mirrored type, nested ones first (check_layout.py walks them).
+TYPES = [Sample, DriveStatus, LoopHealth, Status, Event, ControlCommand]
