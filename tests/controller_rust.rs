@@ -263,6 +263,9 @@ fn a_repeated_heartbeat_does_not_keep_the_watchdog_happy() {
     assert_eq!(after.controller_heartbeat, frozen);
     assert_eq!(after.controller_alive, 0);
     assert!(after.drives.iter().all(|d| d.trip_code == watchdog_code()), "{after:?}");
+    // Every repeat after the first was rejected as stale, counted, and published as such.
+    assert!(after.rejected_commands > 100, "{} rejected", after.rejected_commands);
+    assert!(ev.iter().any(|e| e.kind == EVENT_CONTROL_REJECTED && e.reason == REASON_STALE_HEARTBEAT));
     // A fresh heartbeat again: alive.
     let t0 = Instant::now();
     while !ev.iter().any(|e: &Event| e.kind == EVENT_CONTROLLER_ALIVE && e.tick > expired.tick) {

@@ -387,6 +387,9 @@ pub const REASON_PAST_TICK: u32 = 102;
 pub const REASON_TOO_FAR_AHEAD: u32 = 103;
 /// More commands for one tick than the node latches.
 pub const REASON_TOO_MANY: u32 = 104;
+/// A controller command whose heartbeat did not change since the last one taken (a stale or
+/// stuck controller).
+pub const REASON_STALE_HEARTBEAT: u32 = 109;
 /// [`HMI_STEP`] while not paused.
 pub const REASON_NOT_PAUSED: u32 = 105;
 /// A snapshot is still being written.

@@ -494,7 +494,16 @@ impl Simulation {
                     return Err(Refusal::NotRemoteControl);
                 }
                 self.state.control = frame;
-                if frame.drives.iter().any(|d| d.contactor_closed) {
+                // The controller has acted on the operator's command: a start once it closes a
+                // drive, a stop once every drive is open (a stop arriving while the frame still
+                // closes drives stays shown until the controller opens them).
+                let closes = frame.drives.iter().any(|d| d.contactor_closed);
+                let acted = match self.state.operator_command {
+                    OperatorCommand::Start => closes,
+                    OperatorCommand::Stop => !closes,
+                    OperatorCommand::None => false,
+                };
+                if acted {
                     self.state.operator_command = OperatorCommand::None;
                 }
             }

@@ -698,17 +698,25 @@ impl<'a> Loop<'a> {
                     continue;
                 }
             };
-            if self.heartbeat != Some(c.heartbeat) {
-                self.heartbeat = Some(c.heartbeat);
-                self.heartbeat_wall_ns = wake;
+            // A heartbeat must change from command to command: a repeated one is a stale
+            // controller, rejected and counted (and it does not feed the watchdog).
+            if self.heartbeat == Some(c.heartbeat) {
+                self.reject_control(&c, k, REASON_STALE_HEARTBEAT);
+                continue;
             }
             let target = if c.for_tick == FOR_NEXT_TICK { k } else { c.for_tick };
             let p = Pending { tick: target, frame, heartbeat: c.heartbeat };
             if target < k {
                 self.reject_control(&c, k, REASON_PAST_TICK);
+                continue;
             } else if target > k + self.opts.max_ahead_ticks {
                 self.reject_control(&c, k, REASON_TOO_FAR_AHEAD);
-            } else if let Some(old) = self.pending.iter_mut().find(|q| q.tick == target) {
+                continue;
+            }
+            // Only a command that is taken feeds the watchdog.
+            self.heartbeat = Some(c.heartbeat);
+            self.heartbeat_wall_ns = wake;
+            if let Some(old) = self.pending.iter_mut().find(|q| q.tick == target) {
                 // The last one received for a tick wins.
                 *old = p;
             } else if self.pending.len() >= PENDING_CAPACITY {

@@ -202,6 +202,7 @@ fn constants() -> Vec<(&'static str, u64)> {
         ("REASON_BUSY", REASON_BUSY.into()),
         ("REASON_IO", REASON_IO.into()),
         ("REASON_CONFLICT", REASON_CONFLICT.into()),
+        ("REASON_STALE_HEARTBEAT", REASON_STALE_HEARTBEAT.into()),
         ("EVENT_START", EVENT_START.into()),
         ("EVENT_STOP", EVENT_STOP.into()),
         ("EVENT_ESTOP", EVENT_ESTOP.into()),

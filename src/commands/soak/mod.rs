@@ -177,8 +177,16 @@ async fn supervise(
     let mut watcher = watch::Watcher::start(&instance, tick_ns)?;
     let mut controller = plan.spawn_controller()?;
     let mut hmi = bus.hmi()?;
-    tokio::time::sleep(Duration::from_millis(500)).await;
-    request(&mut hmi, HmiRequest::start(), "start")?;
+    // In remote control the watchdog trips the drives until the controller first speaks: wait
+    // for it, then reset and start like an operator would.
+    let t_wait = Instant::now();
+    while args.controller != ControllerArg::None
+        && !watcher.seen.lock().expect("watch lock").status.is_some_and(|s| s.controller_alive == 1)
+    {
+        anyhow::ensure!(t_wait.elapsed() < Duration::from_secs(60), "the controller never came alive");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    recover(&mut hmi, &watcher).await;
 
     let t0 = Instant::now();
     let total = Duration::from_nanos(duration_ns);
@@ -230,7 +238,12 @@ async fn supervise(
                 report.checks.push(watchdog_check(&mut c, &watcher, tick_ns, watchdog_ns).await);
             }
             controller = plan.spawn_controller()?;
-            tokio::time::sleep(Duration::from_millis(500)).await;
+            let t_wait = Instant::now();
+            while !watcher.seen.lock().expect("watch lock").status.is_some_and(|s| s.controller_alive == 1)
+                && t_wait.elapsed() < Duration::from_secs(30)
+            {
+                tokio::time::sleep(Duration::from_millis(50)).await;
+            }
             recover(&mut hmi, &watcher).await;
             continue;
         }
