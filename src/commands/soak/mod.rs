@@ -354,14 +354,15 @@ async fn estop_check(hmi: &mut bus::client::HmiClient, w: &watch::Watcher, tick_
 /// last command the node latched.
 async fn watchdog_check(c: &mut Proc, w: &watch::Watcher, tick_ns: u64, watchdog_ns: u64) -> Check {
     let limit_ms = (watchdog_ns + tick_ns) as f64 / 1e6;
+    // Only trips after the kill count (the start-up before the controller spoke may have one).
+    let before = w.seen.lock().expect("watch lock").trips.len();
     c.kill().await;
     let t0 = Instant::now();
     while t0.elapsed() < Duration::from_secs(5) {
         {
             let seen = w.seen.lock().expect("watch lock");
-            if let (Some(trip), Some(hb)) =
-                (seen.trips.iter().rev().find(|t| t.kind == "watchdog"), seen.heartbeat_tick)
-            {
+            let trip = seen.trips[before.min(seen.trips.len())..].iter().find(|t| t.kind == "watchdog");
+            if let (Some(trip), Some(hb)) = (trip, seen.heartbeat_tick) {
                 let ms = trip.tick.saturating_sub(hb) as f64 * tick_ns as f64 / 1e6;
                 return Check::new(
                     "watchdog trip after the last command",
