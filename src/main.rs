@@ -37,6 +37,9 @@ enum Cmd {
 }
 
 fn main() -> ExitCode {
+    // `… | head` closes the pipe: end quietly like other Unix tools instead of panicking.
+    // SAFETY: restoring the default action of one signal before any thread starts.
+    unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
     let cli = Cli::parse();
     let result = match &cli.command {
         Cmd::Batch(a) => commands::batch::run(&cli.common, a),

@@ -184,6 +184,11 @@ pub fn run(_common: &CommonArgs, args: &PlotArgs) -> Result<()> {
     figure::render(&fig, &args.out, format)
 }
 
+/// Registers the bundled font for every figure of the tool (the soak's plots too).
+pub(crate) fn ensure_font() -> Result<()> {
+    figure::register_font()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -215,9 +220,4 @@ mod tests {
         assert!(e.contains(".jpg"), "{e}");
         assert!(output_format(Path::new("a")).is_err());
     }
-}
-
-/// Registers the bundled font for every figure of the tool (the soak's plots too).
-pub(crate) fn ensure_font() -> Result<()> {
-    figure::register_font()
 }

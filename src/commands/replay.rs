@@ -130,7 +130,10 @@ pub fn run(_common: &CommonArgs, args: &ReplayArgs) -> Result<()> {
     // A clean recording ends with the node's state checksum: the replay must land on it too.
     let checksum_matches = end.map(|(last, sum)| sim.tick() == last + 1 && sim.state().checksum() == sum);
     if !args.json && end.is_none() && rec.damage.is_none() {
-        eprintln!("note: {}: no end record (the run did not stop cleanly, or was recorded by scraper-hmi)", args.file.display());
+        eprintln!(
+            "note: {}: no end record (the run did not stop cleanly, or was recorded by scraper-hmi)",
+            args.file.display()
+        );
     }
     let ticks = sim.tick() - h.start_tick;
     if args.json {
@@ -161,7 +164,10 @@ pub fn run(_common: &CommonArgs, args: &ReplayArgs) -> Result<()> {
         bail!("replay ends with another state checksum than the recorded run");
     }
     if args.verify && !args.json {
-        println!("bit-identical: every recorded sample matches{}", if checksum_matches == Some(true) { ", and the final state checksum" } else { "" });
+        println!(
+            "bit-identical: every recorded sample matches{}",
+            if checksum_matches == Some(true) { ", and the final state checksum" } else { "" }
+        );
     }
     Ok(())
 }

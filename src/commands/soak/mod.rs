@@ -181,7 +181,7 @@ async fn supervise(
     // for it, then reset and start like an operator would.
     let t_wait = Instant::now();
     while args.controller != ControllerArg::None
-        && !watcher.seen.lock().expect("watch lock").status.is_some_and(|s| s.controller_alive == 1)
+        && watcher.seen.lock().expect("watch lock").status.is_none_or(|s| s.controller_alive != 1)
     {
         anyhow::ensure!(t_wait.elapsed() < Duration::from_secs(60), "the controller never came alive");
         tokio::time::sleep(Duration::from_millis(50)).await;
@@ -239,7 +239,7 @@ async fn supervise(
             }
             controller = plan.spawn_controller()?;
             let t_wait = Instant::now();
-            while !watcher.seen.lock().expect("watch lock").status.is_some_and(|s| s.controller_alive == 1)
+            while watcher.seen.lock().expect("watch lock").status.is_none_or(|s| s.controller_alive != 1)
                 && t_wait.elapsed() < Duration::from_secs(30)
             {
                 tokio::time::sleep(Duration::from_millis(50)).await;

@@ -397,20 +397,16 @@ impl Report {
                 light,
             ));
         }
-        let named: Vec<(&str, Vec<(f64, f64)>, RGBColor)> =
-            series.iter().map(|(n, p, c)| (n.as_str(), p.clone(), *c)).collect();
+        let named: Vec<Series<'_>> = series.iter().map(|(n, p, c)| (n.as_str(), p.clone(), *c)).collect();
         line_chart(path, "RSS and open files per process", "wall time [s]", "MiB / count", &named)
     }
 }
 
+/// One named, coloured line of points.
+type Series<'a> = (&'a str, Vec<(f64, f64)>, RGBColor);
+
 /// A simple line chart; an empty series list still draws the axes.
-fn line_chart(
-    path: &Path,
-    title: &str,
-    x_label: &str,
-    y_label: &str,
-    series: &[(&str, Vec<(f64, f64)>, RGBColor)],
-) -> Result<()> {
+fn line_chart(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[Series<'_>]) -> Result<()> {
     crate::commands::plot::ensure_font()?;
     let root = BitMapBackend::new(path, (1000, 600)).into_drawing_area();
     root.fill(&WHITE)?;
