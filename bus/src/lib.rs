@@ -6,7 +6,8 @@
 //! - [`node`]: the real-time node that owns the simulation (`scraper-sim run`);
 //! - [`client`]: the typed client API for controllers, the HMI, recorders and tests;
 //! - [`rt`] and [`health`]: the real-time edge and the loop's helper thread;
-//! - [`recorder`]: the writer thread of recordings and snapshots.
+//! - [`recorder`]: the writer thread of recordings and snapshots;
+//! - [`controller`]: the reference controller behind `scraper-ctl`, a template to copy.
 //!
 //! Dependency direction: `sim_core` ← `bus`; nothing here knows of terminals or plots.
 
