@@ -15,10 +15,10 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use sha2::{Digest, Sha256};
-use sim_core::scenario::{SCENARIOS, TimedCommand};
+use sim_core::scenario::SCENARIOS;
 use sim_core::snapshot::Snapshot;
 use sim_core::transducers::channel_specs;
-use sim_core::{Command, Inputs, Outputs, Params, Scenario, grammar};
+use sim_core::{Outputs, Params, Scenario, grammar};
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -280,26 +280,8 @@ fn write_run(
 fn simulate_from(
     snapshot: &Snapshot,
     spec: &RunSpec,
-    mut each: impl FnMut(&Outputs) -> std::io::Result<()>,
+    each: impl FnMut(&Outputs) -> std::io::Result<()>,
 ) -> std::io::Result<()> {
-    let mut sim = snapshot.clone().restore().map_err(std::io::Error::other)?;
-    let start = sim.tick();
-    let mut timeline: Vec<TimedCommand> =
-        spec.scenario.timeline(sim.tick_ns()).into_iter().filter(|c| c.tick >= start).collect();
-    for f in &spec.faults {
-        timeline.push(TimedCommand { tick: start, command: Command::InjectFault(*f) });
-    }
-    timeline.sort_by_key(|c| c.tick);
-    let mut next = 0;
-    let mut batch: Vec<Command> = Vec::with_capacity(timeline.len());
-    for k in start..start + spec.ticks {
-        batch.clear();
-        while next < timeline.len() && timeline[next].tick == k {
-            batch.push(timeline[next].command);
-            next += 1;
-        }
-        let o = sim.step(&Inputs { commands: &batch });
-        each(o)?;
-    }
-    Ok(())
+    let sim = snapshot.clone().restore().map_err(std::io::Error::other)?;
+    run::simulate_from(sim, spec, each)
 }

@@ -30,17 +30,28 @@ impl RunSpec {
 pub fn simulate(
     params: &Params,
     spec: &RunSpec,
+    each: impl FnMut(&Outputs) -> std::io::Result<()>,
+) -> std::io::Result<()> {
+    simulate_from(Simulation::new(params.clone(), spec.seed), spec, each)
+}
+
+/// Steps `spec.ticks` ticks on from wherever `sim` stands (tick 0, or a snapshot's tick): the
+/// scenario's timeline from that tick on, the faults injected at it.
+pub fn simulate_from(
+    mut sim: Simulation,
+    spec: &RunSpec,
     mut each: impl FnMut(&Outputs) -> std::io::Result<()>,
 ) -> std::io::Result<()> {
-    let mut sim = Simulation::new(params.clone(), spec.seed);
-    let mut timeline: Vec<TimedCommand> = spec.scenario.timeline(sim.tick_ns());
+    let start = sim.tick();
+    let mut timeline: Vec<TimedCommand> =
+        spec.scenario.timeline(sim.tick_ns()).into_iter().filter(|c| c.tick >= start).collect();
     for f in &spec.faults {
-        timeline.push(TimedCommand { tick: 0, command: Command::InjectFault(*f) });
+        timeline.push(TimedCommand { tick: start, command: Command::InjectFault(*f) });
     }
     timeline.sort_by_key(|c| c.tick);
     let mut next = 0;
     let mut batch: Vec<Command> = Vec::with_capacity(timeline.len());
-    for k in 0..spec.ticks {
+    for k in start..start + spec.ticks {
         batch.clear();
         while next < timeline.len() && timeline[next].tick == k {
             batch.push(timeline[next].command);
