@@ -82,8 +82,7 @@ impl Drop for Teardown {
 }
 
 fn hmi_bin() -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    exe.parent().unwrap().parent().unwrap().join("scraper-hmi")
+    node_support::workspace_bin("scraper-hmi")
 }
 
 /// `scraper-hmi --instance <instance> <args>` under `prefix`.

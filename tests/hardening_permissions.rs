@@ -118,8 +118,7 @@ fn another_user_cannot_attach_to_the_node() {
         eprintln!("skipped: needs root and setpriv to act as another user");
         return;
     }
-    let exe = std::env::current_exe().unwrap();
-    let hmi = exe.parent().unwrap().parent().unwrap().join("scraper-hmi");
+    let hmi = workspace_bin("scraper-hmi");
     // The binary must be reachable by `nobody`.
     let reachable = hmi.ancestors().skip(1).all(|d| mode(d) & 0o001 != 0) && mode(&hmi) & 0o001 != 0;
     if !reachable {

@@ -11,9 +11,7 @@ use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
 fn hmi_bin() -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let dir = exe.parent().unwrap().parent().unwrap();
-    dir.join("scraper-hmi")
+    node_support::workspace_bin("scraper-hmi")
 }
 
 fn hmi(instance: &str, args: &[&str]) -> Output {

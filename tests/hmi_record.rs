@@ -9,7 +9,7 @@ use std::process::{Command, Output};
 use std::time::Duration;
 
 fn hmi_bin() -> PathBuf {
-    std::env::current_exe().unwrap().parent().unwrap().parent().unwrap().join("scraper-hmi")
+    node_support::workspace_bin("scraper-hmi")
 }
 
 fn hmi(instance: &str, args: &[&str]) -> Output {

@@ -23,17 +23,7 @@ pub fn watchdog_code() -> u8 {
     TripKind::Watchdog.code()
 }
 
-/// A binary of the workspace beside the test executable (`target/release/…`).
-pub fn target_bin(name: &str) -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let p = exe.parent().unwrap().parent().unwrap().join(name);
-    assert!(
-        p.exists(),
-        "{} is missing: build the workspace first (cargo build --release --workspace)",
-        p.display()
-    );
-    p
-}
+pub use crate::node_support::workspace_bin as target_bin;
 
 pub fn repo() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))

@@ -21,6 +21,19 @@ pub fn unique_instance(tag: &str) -> String {
     format!("t-{tag}-{}-{}", std::process::id(), COUNTER.fetch_add(1, Ordering::Relaxed))
 }
 
+/// A binary of the workspace beside the test executable (`target/release/…`): tests run from
+/// `target/release/deps/`.
+pub fn workspace_bin(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().expect("the test's own path");
+    let p = exe.parent().and_then(|d| d.parent()).expect("target/release").join(name);
+    assert!(
+        p.exists(),
+        "{} is missing: build the workspace first (cargo build --release --workspace)",
+        p.display()
+    );
+    p
+}
+
 pub fn bin() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_scraper-sim"));
     c.current_dir(env!("CARGO_MANIFEST_DIR"));
