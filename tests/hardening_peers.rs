@@ -131,6 +131,20 @@ fn wait_status(
     }
 }
 
+/// The HMI service of `instance`, opened by a node of the test's own, to count its clients.
+fn open_hmi_service(
+    config: &iceoryx2::config::Config,
+    instance: &str,
+) -> iceoryx2::service::port_factory::request_response::PortFactory<ipc::Service, HmiRequest, (), HmiReply, ()>
+{
+    let node = NodeBuilder::new().config(config).create::<ipc::Service>().unwrap();
+    let name = services::service_name(instance, Leaf::Hmi).unwrap();
+    node.service_builder(&name)
+        .request_response::<HmiRequest, HmiReply>()
+        .open_with_attributes(&services::wire_attributes())
+        .unwrap()
+}
+
 fn assert_no_panic(node: &NodeProc) {
     let err = node.stderr();
     assert!(!err.contains("panicked"), "{err}");
@@ -148,17 +162,28 @@ fn an_hmi_killed_mid_request_leaves_the_node_serving() {
 
     // 1. Certainly mid-request: the node is stopped (SIGSTOP), so the request waits in its
     // queue while the HMI that sent it is killed; then the node goes on and answers a dead client.
+    // Every port this part needs is opened first: opening a service makes iceoryx2 clean up dead
+    // nodes (`cleanup_dead_nodes_on_open`), and that would drop the dead client's request before
+    // the node reads it, a race this part is not about.
+    let status = bus.status(64).unwrap();
+    let hmi_service = open_hmi_service(&node.config, &instance);
     signal(node.pid(), "-STOP");
     let mut waiting = quiet(hmi(&prefix, &instance, &["--timeout", "60s", "load", "0.5"])).spawn().unwrap();
-    std::thread::sleep(Duration::from_millis(1500));
+    // Its client port exists, so its request follows within microseconds; on a loaded machine
+    // the process can take long to get there, hence a wait for the port rather than a fixed sleep.
+    let t0 = Instant::now();
+    while hmi_service.dynamic_config().number_of_clients() == 0 {
+        assert!(t0.elapsed() < PATIENCE, "the HMI never connected");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    std::thread::sleep(Duration::from_millis(500));
     assert!(waiting.try_wait().unwrap().is_none(), "the HMI did not wait for the stopped node");
     kill(&mut waiting);
     signal(node.pid(), "-CONT");
-    let r = ping(&bus, PATIENCE).expect("answers after a dead client's request");
-    assert_eq!(r.accepted, 1);
-    let status = bus.status(64).unwrap();
     // The killed HMI's request was latched all the same (k_z ramps to 0.5).
     wait_status(&status, "the dead client's load request", |s| (s.k_z - 0.5).abs() < 1e-9);
+    let r = ping(&bus, PATIENCE).expect("answers after a dead client's request");
+    assert_eq!(r.accepted, 1);
 
     // 2. Killed at random moments: before it connects, while it connects, mid-request,
     // mid-stream. More of them than the services have client and subscriber slots (16): the
