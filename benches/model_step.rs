@@ -25,7 +25,7 @@ fn bench(c: &mut Criterion) {
     let x = sim.plant_state().to_vec();
     let mut dx = vec![0.0; x.len()];
     let stage = sim_core::plant::StageInputs {
-        supply_angle_rad: 0.3,
+        supply_sin_cos: sim_core::plant::supply::sin_cos(0.3),
         line_voltage_v: 500.0,
         phase_scale: [[1.0; 3]; 3],
         conducts: [[true; 2]; 3],

@@ -183,7 +183,11 @@ impl Simulation {
             }
         }
         StageInputs {
-            supply_angle_rad: supply::angle(t_ns, self.period_ns, self.params.supply.phase_angle_rad),
+            supply_sin_cos: supply::sin_cos(supply::angle(
+                t_ns,
+                self.period_ns,
+                self.params.supply.phase_angle_rad,
+            )),
             line_voltage_v: self.bus_voltage(t_ns),
             phase_scale,
             conducts,
@@ -609,20 +613,21 @@ impl Simulation {
 fn rk4(plant: &Plant, x: &mut [f64], s: &mut Scratch, h: f64, st: [&StageInputs; 3]) {
     let [k1, k2, k3, k4] = &mut s.k;
     let tmp = &mut s.tmp;
+    // Zipped slices, so that the combinations need no bounds checks and vectorise.
+    let euler = |tmp: &mut [f64], x: &[f64], k: &[f64], dt: f64| {
+        for ((t, &x), &k) in tmp.iter_mut().zip(x).zip(k) {
+            *t = x + dt * k;
+        }
+    };
     plant.derivatives(x, k1, st[0]);
-    for i in 0..x.len() {
-        tmp[i] = x[i] + 0.5 * h * k1[i];
-    }
+    euler(tmp, x, k1, 0.5 * h);
     plant.derivatives(tmp, k2, st[1]);
-    for i in 0..x.len() {
-        tmp[i] = x[i] + 0.5 * h * k2[i];
-    }
+    euler(tmp, x, k2, 0.5 * h);
     plant.derivatives(tmp, k3, st[1]);
-    for i in 0..x.len() {
-        tmp[i] = x[i] + h * k3[i];
-    }
+    euler(tmp, x, k3, h);
     plant.derivatives(tmp, k4, st[2]);
-    for i in 0..x.len() {
-        x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    let sixth = h / 6.0;
+    for ((((x, &a), &b), &c), &d) in x.iter_mut().zip(&*k1).zip(&*k2).zip(&*k3).zip(&*k4) {
+        *x += sixth * (a + 2.0 * b + 2.0 * c + d);
     }
 }

@@ -169,21 +169,21 @@ impl ChainModel {
         let (dv, df) = d.split_at_mut(m);
         let cc = self.class_constants(s);
         let (k, cd) = (self.stiffness, self.damping);
-        // Pass 1: spring rates, and each spring's tension T_j (kept in dv for now).
+        assert!(m >= 2 && v.len() == m && f.len() == m && dv.len() == m && df.len() == m);
+        // Tension of spring j (between nodes j and j+1 of the loop): elastic + Kelvin–Voigt.
+        let tension = |j: usize, next: usize| f[j] + cd * (v[next] - v[j]);
+        // Spring rates, and each node's net spring force T_j − T_{j−1}. Each tension is computed
+        // twice rather than carried from the last node, so that the interior loop has no
+        // dependency between iterations and vectorises (same arithmetic, so the same bits).
         for j in 0..m - 1 {
-            let rel = v[j + 1] - v[j];
-            df[j] = k * rel;
-            dv[j] = f[j] + cd * rel;
+            df[j] = k * (v[j + 1] - v[j]);
         }
-        let rel = v[0] - v[m - 1];
-        df[m - 1] = k * rel;
-        dv[m - 1] = f[m - 1] + cd * rel;
-        // Pass 2, downwards so that T_{j−1} is still there: net spring force T_j − T_{j−1}.
-        let t_last = dv[m - 1];
-        for j in (1..m).rev() {
-            dv[j] -= dv[j - 1];
+        df[m - 1] = k * (v[0] - v[m - 1]);
+        dv[0] = tension(0, 1) - tension(m - 1, 0);
+        for j in 1..m - 1 {
+            dv[j] = tension(j, j + 1) - tension(j - 1, j);
         }
-        dv[0] -= t_last;
+        dv[m - 1] = tension(m - 1, 0) - tension(m - 2, m - 1);
         // Pass 3, per run of nodes of one class: drive force, resistance, inverse mass.
         let n = self.n;
         self.accelerate(&mut dv[0..1], &v[0..1], &cc, SPROCKET, drive_force[AUX_DRIVE]);
@@ -198,11 +198,23 @@ impl ChainModel {
         let (a, g_mf_cos, slope, inv_m) =
             (cc.friction[class], cc.g_mf_cos[class], cc.slope_force[class], cc.inv_mass[class]);
         let (b, c, d, inv_v_eps) = (self.b, self.c, self.d, self.inv_v_eps);
-        for (dv, &q) in dv.iter_mut().zip(v) {
+        let node = |dv: f64, q: f64, sign: f64| {
             let aq = q.abs();
             let poly = a + aq * (b + aq * (c + aq * d));
-            let w = g_mf_cos * poly * fast_tanh(q * inv_v_eps) + slope;
-            *dv = (*dv + push - w) * inv_m;
+            let w = g_mf_cos * poly * sign + slope;
+            (dv + push - w) * inv_m
+        };
+        // Running, every node's tanh is exactly ±1 (see `fast_tanh`): then a branch-free loop
+        // that vectorises gives the same bits; at low speed, libm's tanh node by node.
+        let all_saturated = v.iter().fold(true, |all, &q| all & ((q * inv_v_eps).abs() > 20.0));
+        if all_saturated {
+            for (dv, &q) in dv.iter_mut().zip(v) {
+                *dv = node(*dv, q, f64::copysign(1.0, q));
+            }
+        } else {
+            for (dv, &q) in dv.iter_mut().zip(v) {
+                *dv = node(*dv, q, fast_tanh(q * inv_v_eps));
+            }
         }
     }
 

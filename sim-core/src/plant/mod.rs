@@ -27,8 +27,9 @@ pub const FILL: usize = 9;
 /// Everything the derivative needs that is not a state: constant over one RK4 stage.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StageInputs {
-    /// Supply angle θ = ωt + φ0 at the stage time.
-    pub supply_angle_rad: f64,
+    /// sin θ and cos θ of the supply angle θ = ωt + φ0 at the stage time, computed once per
+    /// stage time (two RK4 stages and the step-end signals share them).
+    pub supply_sin_cos: (f64, f64),
     /// Line-to-line RMS voltage of the supply bus (after U1).
     pub line_voltage_v: f64,
     /// Per drive, per phase: 1 − sag depth.
@@ -82,8 +83,7 @@ impl Plant {
 
     /// dx/dt at one RK4 stage.
     pub fn derivatives(&self, x: &[f64], dx: &mut [f64], s: &StageInputs) {
-        let sin_t = libm::sin(s.supply_angle_rad);
-        let cos_t = libm::cos(s.supply_angle_rad);
+        let (sin_t, cos_t) = s.supply_sin_cos;
         let u_m = supply::peak_phase_voltage(s.line_voltage_v);
         let nodes = self.chain.nodes();
         let (drives, chain) = x.split_at(Self::chain_offset());
@@ -107,8 +107,7 @@ impl Plant {
     pub fn signals(&self, x: &[f64], s: &StageInputs) -> PlantSignals {
         let mut out = PlantSignals::default();
         let mut scratch = [0.0; 6];
-        let sin_t = libm::sin(s.supply_angle_rad);
-        let cos_t = libm::cos(s.supply_angle_rad);
+        let (sin_t, cos_t) = s.supply_sin_cos;
         let u_m = supply::peak_phase_voltage(s.line_voltage_v);
         for d in 0..DRIVES {
             let o = d * STATES_PER_DRIVE;

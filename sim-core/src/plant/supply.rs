@@ -29,6 +29,11 @@ pub fn angle(t_ns: u64, period_ns: u64, phase_rad: f64) -> f64 {
     2.0 * PI * within / period_ns as f64 + phase_rad
 }
 
+/// (sin θ, cos θ), exactly as `libm::sin` and `libm::cos` give them.
+pub fn sin_cos(theta: f64) -> (f64, f64) {
+    (libm::sin(theta), libm::cos(theta))
+}
+
 /// Smallest line-to-line RMS voltage of three phases with per-phase `scale`, for undervoltage.
 pub fn min_line_to_line_rms(line_to_line_rms_v: f64, scale: [f64; 3]) -> f64 {
     // Phasors a∠0, b∠−120°, c∠120° with magnitudes scale·U_ph; |x − y| for each pair.
