@@ -6,7 +6,8 @@
 //! loop, with the switchgear and protections of §10 and the transducers of §9.
 //!
 //! Determinism: the same [`Params`], seed and commands give bit-identical [`Outputs`]; all
-//! transcendental functions come from the pure-Rust `libm`.
+//! transcendental functions come from the pure-Rust `libm`, or, in the hot loops, from the
+//! branch-free [`vecmath`].
 
 // Per-drive and per-phase arrays are indexed in parallel: `for d in 0..DRIVES` reads clearer
 // than zipped iterators in the physics.
@@ -29,6 +30,7 @@ pub mod snapshot;
 pub mod state;
 pub mod switchgear;
 pub mod transducers;
+pub mod vecmath;
 
 pub use command::{Command, ControlFrame, ControlMode, DriveRequest, Refusal, Verdict};
 pub use fault::{FaultKind, FaultSpec};

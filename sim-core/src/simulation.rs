@@ -276,7 +276,8 @@ impl Simulation {
         let s3 = self.stage_at(t_ns + self.h_ns, axes);
         self.scratch.before.copy_from_slice(&self.state.x);
         rk4(&self.plant, &mut self.state.x, &mut self.scratch, h, [&s1, &s2, &s3]);
-        if !self.state.x.iter().all(|v| v.is_finite()) {
+        // A fold, not `all`: no early exit, so the check vectorises.
+        if !self.state.x.iter().fold(true, |ok, v| ok & v.is_finite()) {
             // Quarantine: keep the last finite state and report it, never a NaN downstream.
             self.state.x.copy_from_slice(&self.scratch.before);
             self.state.numerical_fault = true;

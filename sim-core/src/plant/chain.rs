@@ -3,6 +3,7 @@
 
 use super::{AUX_DRIVE, DRIVES, StageInputs};
 use crate::params::Params;
+use crate::vecmath;
 
 /// Constants of the chain loop.
 #[derive(Debug, Clone)]
@@ -36,18 +37,6 @@ struct ClassConstants {
     g_mf_cos: [f64; 3],
     friction: [f64; 3],
     slope_force: [f64; 3],
-}
-
-/// tanh, exact in f64 beyond |x| = 20 where it rounds to ±1 (skips libm's slow path).
-#[inline]
-fn fast_tanh(x: f64) -> f64 {
-    if x > 20.0 {
-        1.0
-    } else if x < -20.0 {
-        -1.0
-    } else {
-        libm::tanh(x)
-    }
 }
 
 const UPPER: usize = 0;
@@ -138,7 +127,7 @@ impl ChainModel {
     fn class_resistance(&self, cc: &ClassConstants, c: usize, q: f64) -> f64 {
         let aq = q.abs();
         let poly = cc.friction[c] + aq * (self.b + aq * (self.c + aq * self.d));
-        cc.g_mf_cos[c] * poly * fast_tanh(q * self.inv_v_eps) + cc.slope_force[c]
+        cc.g_mf_cos[c] * poly * vecmath::tanh(q * self.inv_v_eps) + cc.slope_force[c]
     }
 
     /// Per-class constants at this stage's loading: the node classes share their masses, so
@@ -204,8 +193,8 @@ impl ChainModel {
             let w = g_mf_cos * poly * sign + slope;
             (dv + push - w) * inv_m
         };
-        // Running, every node's tanh is exactly ±1 (see `fast_tanh`): then a branch-free loop
-        // that vectorises gives the same bits; at low speed, libm's tanh node by node.
+        // Running, every node's tanh is exactly ±1: then the sign alone (same bits, less
+        // work); at low speed, the branch-free tanh. Both loops vectorise.
         let all_saturated = v.iter().fold(true, |all, &q| all & ((q * inv_v_eps).abs() > 20.0));
         if all_saturated {
             for (dv, &q) in dv.iter_mut().zip(v) {
@@ -213,7 +202,7 @@ impl ChainModel {
             }
         } else {
             for (dv, &q) in dv.iter_mut().zip(v) {
-                *dv = node(*dv, q, fast_tanh(q * inv_v_eps));
+                *dv = node(*dv, q, vecmath::tanh(q * inv_v_eps));
             }
         }
     }

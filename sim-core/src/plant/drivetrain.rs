@@ -2,6 +2,7 @@
 
 use super::{FILL, TWIST, W_M, W_T};
 use crate::params::Params;
+use crate::vecmath;
 
 /// Constants of the mechanical part of a drive.
 #[derive(Debug, Clone)]
@@ -51,8 +52,8 @@ impl DrivetrainModel {
             ratio: p.gearbox.ratio,
             radius: p.gearbox.sprocket_radius_m,
             ln_efficiency: libm::log(p.gearbox.efficiency),
-            efficiency: libm::exp(libm::log(p.gearbox.efficiency)),
-            inverse_efficiency: libm::exp(-libm::log(p.gearbox.efficiency)),
+            efficiency: vecmath::exp(libm::log(p.gearbox.efficiency)),
+            inverse_efficiency: vecmath::exp(-libm::log(p.gearbox.efficiency)),
             efficiency_torque: p.gearbox.efficiency_smoothing_torque_nm,
         }
     }
@@ -83,7 +84,7 @@ impl DrivetrainModel {
         } else if x < -20.0 {
             self.inverse_efficiency
         } else {
-            libm::exp(libm::tanh(x) * self.ln_efficiency)
+            vecmath::exp(vecmath::tanh(x) * self.ln_efficiency)
         }
     }
 

@@ -1,0 +1,104 @@
+//! Branch-free `exp` and `tanh` for the plant's hot loops. libm's versions branch on the
+//! argument and cannot be vectorised; these are plain f64 arithmetic (no FMA, no table), so a
+//! loop over the chain's nodes vectorises and every build gives the same bits. Accuracy, tested
+//! against libm: `exp` within 2 ulp on [−700, 700], `tanh` within 4·10⁻¹⁶ absolute everywhere.
+
+/// 1.5·2⁵²: adding it rounds a double of magnitude < 2⁵¹ to an integer, held in the low bits.
+const ROUND_SHIFT: f64 = 6_755_399_441_055_744.0;
+/// ln 2 split so that k·LN2_HI is exact for |k| < 2²⁰ (fdlibm's and musl's ln2hi, ln2lo).
+const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
+const INV_LN2: f64 = std::f64::consts::LOG2_E;
+
+/// eᶻ for |z| ≤ 700 (no overflow or subnormal handling: the plant never goes there).
+#[inline(always)]
+pub fn exp(z: f64) -> f64 {
+    // z = k·ln2 + r with |r| ≤ ln2/2, eᶻ = 2ᵏ·eʳ.
+    let shifted = z * INV_LN2 + ROUND_SHIFT;
+    let k = shifted - ROUND_SHIFT;
+    let r = (z - k * LN2_HI) - k * LN2_LO;
+    // Taylor to r¹³ (remainder below 5·10⁻¹⁸ relative for |r| ≤ ln2/2), in Estrin's scheme:
+    // a short dependency chain, for scalar callers as much as for vector loops.
+    let r2 = r * r;
+    let r4 = r2 * r2;
+    let r8 = r4 * r4;
+    let c = |a: f64, b: f64| a + b * r;
+    let q0 = c(1.0, 1.0) + r2 * c(1.0 / 2.0, 1.0 / 6.0);
+    let q1 = c(1.0 / 24.0, 1.0 / 120.0) + r2 * c(1.0 / 720.0, 1.0 / 5040.0);
+    let q2 = c(1.0 / 40_320.0, 1.0 / 362_880.0) + r2 * c(1.0 / 3_628_800.0, 1.0 / 39_916_800.0);
+    let q3 = c(1.0 / 479_001_600.0, 1.0 / 6_227_020_800.0);
+    let p = (q0 + r4 * q1) + r8 * (q2 + r4 * q3);
+    // 2ᵏ from k's bits, which sit in the low bits of `shifted`.
+    let k_bits = shifted.to_bits().wrapping_sub(ROUND_SHIFT.to_bits());
+    p * f64::from_bits(k_bits.wrapping_add(1023) << 52)
+}
+
+/// tanh x; exactly ±1 for |x| > 19.1 (as in f64 arithmetic), NaN for NaN.
+#[inline(always)]
+pub fn tanh(x: f64) -> f64 {
+    let y = x.abs();
+    // Beyond 20 the result is 1 in f64 anyway; the clamp keeps exp in range.
+    let y_clamped = if y > 20.0 { 20.0 } else { y };
+    let far = 1.0 - 2.0 / (exp(2.0 * y_clamped) + 1.0);
+    // Near 0 the form above loses relative accuracy: Taylor to y¹³ (remainder < 2·10⁻²⁰
+    // relative below 1/16), in Estrin's scheme over y².
+    let y2 = y * y;
+    let y4 = y2 * y2;
+    let y8 = y4 * y4;
+    let c = |a: f64, b: f64| a + b * y2;
+    let even = (c(1.0, -1.0 / 3.0) + y4 * c(2.0 / 15.0, -17.0 / 315.0))
+        + y8 * (c(62.0 / 2835.0, -1382.0 / 155_925.0) + y4 * (21_844.0 / 6_081_075.0));
+    let near = y * even;
+    let t = if y < 0.0625 { near } else { far };
+    f64::copysign(t, x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ulps(a: f64, b: f64) -> u64 {
+        (a.to_bits() as i64 - b.to_bits() as i64).unsigned_abs()
+    }
+
+    #[test]
+    fn exp_is_within_two_ulp_of_libm() {
+        let mut worst = 0;
+        for i in 0..=1_400_000 {
+            let z = -700.0 + i as f64 * 1.0e-3 + 1.234_567e-7;
+            worst = worst.max(ulps(exp(z), libm::exp(z)));
+        }
+        assert!(worst <= 2, "worst {worst} ulp");
+        assert_eq!(exp(0.0), 1.0);
+    }
+
+    #[test]
+    fn tanh_is_within_4e_16_of_libm_and_relatively_close_near_zero() {
+        let mut worst_abs = 0.0f64;
+        let mut worst_rel = 0.0f64;
+        for i in 0..=2_000_000 {
+            let x = -25.0 + i as f64 * 2.5e-5 + 3.3e-9;
+            let (ours, theirs) = (tanh(x), libm::tanh(x));
+            worst_abs = worst_abs.max((ours - theirs).abs());
+            if theirs != 0.0 {
+                worst_rel = worst_rel.max(((ours - theirs) / theirs).abs());
+            }
+        }
+        assert!(worst_abs <= 4.0e-16, "worst absolute error {worst_abs:e}");
+        assert!(worst_rel <= 1.0e-14, "worst relative error {worst_rel:e}");
+        for tiny in [1.0e-300, 1.0e-20, 1.0e-9, -3.0e-5] {
+            assert!(ulps(tanh(tiny), libm::tanh(tiny)) <= 1, "{tiny:e}");
+        }
+    }
+
+    #[test]
+    fn tanh_saturates_exactly_keeps_its_sign_and_passes_nan() {
+        for x in [19.5, 20.0, 25.0, 1.0e3, f64::INFINITY] {
+            assert_eq!(tanh(x), 1.0, "{x}");
+            assert_eq!(tanh(-x), -1.0, "{x}");
+        }
+        assert_eq!(tanh(0.0).to_bits(), 0.0f64.to_bits());
+        assert_eq!(tanh(-0.0).to_bits(), (-0.0f64).to_bits());
+        assert!(tanh(f64::NAN).is_nan());
+    }
+}
