@@ -167,6 +167,7 @@ fn bad_usage_exits_2_and_no_node_exits_3() {
         (vec!["--timeout", "soon", "status"], "--timeout"),
         (vec!["scenario", "run", "S0"], "unknown scenario"),
         (vec!["watch", "--channels", "x"], "--channels"),
+        (vec!["--json", "monitor"], "no JSON form"),
     ] {
         let o = hmi(&inst, &args);
         let err = String::from_utf8_lossy(&o.stderr);

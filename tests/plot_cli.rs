@@ -84,6 +84,8 @@ fn png_and_svg_figures() {
     let width = u32::from_be_bytes(bytes[16..20].try_into().unwrap());
     let height = u32::from_be_bytes(bytes[20..24].try_into().unwrap());
     assert_eq!((width, height), (1200, 900));
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(said.starts_with("wrote ") && said.contains("fig.png") && said.contains("U0,U1"), "{said}");
 
     let svg = tmp.0.join("fig.svg");
     let out =
@@ -102,6 +104,13 @@ fn png_and_svg_figures() {
     assert_ok(&out);
     let text = std::fs::read_to_string(&svg).unwrap();
     assert!(text.contains("M_gp [-]") && text.contains("normalised"));
+
+    let out = plot(&[dir, "--scenario", "S8", "--faults", "U1", "--json", "--out", svg.to_str().unwrap()]);
+    assert_ok(&out);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    assert_eq!(v["out"], svg.to_str().unwrap());
+    assert_eq!(v["scenario"], "S8");
+    assert_eq!(v["faults"], serde_json::json!(["U1"]));
 }
 
 #[test]

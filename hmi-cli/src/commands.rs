@@ -27,6 +27,9 @@ pub fn run(cli: &Cli) -> Result<()> {
         Cmd::Status => crate::status::run(cli, timeout),
         Cmd::Watch(a) => crate::watch::run(cli, a, timeout),
         Cmd::Probe { samples } => crate::probe::run(cli, *samples, timeout),
+        Cmd::Monitor if cli.json => {
+            bail!("monitor is an interactive screen with no JSON form: use `--json watch` or `--json status`")
+        }
         Cmd::Monitor => crate::monitor::run(cli, timeout),
         Cmd::Fault { action: FaultCmd::List } => {
             list_faults(cli);

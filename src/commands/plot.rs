@@ -36,6 +36,9 @@ pub struct PlotArgs {
     /// Output image; `.png` or `.svg`.
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
+    /// Print what was written as JSON.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Which columns a figure shows.
@@ -181,7 +184,27 @@ pub fn run(_common: &CommonArgs, args: &PlotArgs) -> Result<()> {
     );
     let fig =
         figure::Figure { title, axis_labels: kind.axis_labels(), thick: kind == SignalKind::True, runs };
-    figure::render(&fig, &args.out, format)
+    figure::render(&fig, &args.out, format)?;
+    if args.json {
+        let summary = serde_json::json!({
+            "out": args.out.display().to_string(),
+            "scenario": args.scenario.id,
+            "faults": faults,
+            "seed": args.seed,
+            "signals": kind.describe(),
+        });
+        println!("{summary}");
+    } else {
+        println!(
+            "wrote {} ({} {}, seed {}, {})",
+            args.out.display(),
+            args.scenario.id,
+            faults.join(","),
+            args.seed,
+            kind.describe()
+        );
+    }
+    Ok(())
 }
 
 /// Registers the bundled font for every figure of the tool (the soak's plots too).
