@@ -367,6 +367,7 @@ pub fn refusal_value(r: &Refusal) -> f64 {
     match *r {
         Refusal::ThermalStillHot { percent_of_trip, .. } => percent_of_trip,
         Refusal::UndervoltageStillPresent { volts } => volts,
+        Refusal::RestartLockout { remaining_s } => remaining_s,
         Refusal::TripLatched { drive } | Refusal::PhaseFaultStillOn { drive } => f64::from(drive),
         _ => 0.0,
     }

@@ -66,16 +66,29 @@ pub enum Command {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum Refusal {
     EStopLatched,
-    TripLatched { drive: u8 },
-    ThermalStillHot { drive: u8, percent_of_trip: f64 },
-    PhaseFaultStillOn { drive: u8 },
-    UndervoltageStillPresent { volts: f64 },
+    TripLatched {
+        drive: u8,
+    },
+    ThermalStillHot {
+        drive: u8,
+        percent_of_trip: f64,
+    },
+    PhaseFaultStillOn {
+        drive: u8,
+    },
+    UndervoltageStillPresent {
+        volts: f64,
+    },
     ControllerStillMissing,
     RemoteControl,
     NotRemoteControl,
     InvalidValue,
     AlreadyRunning,
     TooManyCommands,
+    /// A local start during the restart lockout after the drives last conducted.
+    RestartLockout {
+        remaining_s: f64,
+    },
 }
 
 impl Refusal {
@@ -93,6 +106,7 @@ impl Refusal {
             Self::InvalidValue => 9,
             Self::AlreadyRunning => 10,
             Self::TooManyCommands => 11,
+            Self::RestartLockout { .. } => 12,
         }
     }
 }
@@ -123,6 +137,11 @@ impl fmt::Display for Refusal {
             Self::InvalidValue => write!(f, "invalid value"),
             Self::AlreadyRunning => write!(f, "already started"),
             Self::TooManyCommands => write!(f, "too many commands in one tick"),
+            Self::RestartLockout { remaining_s } => write!(
+                f,
+                "restart lockout: the drives stopped conducting less than sequencer.restart_lockout_s ago, \
+                 start again in {remaining_s:.2} s"
+            ),
         }
     }
 }

@@ -80,6 +80,7 @@ impl Simulation {
             controller_missing: false,
             rms: (0..3 * DRIVES).map(|_| SlidingRms::new(window)).collect(),
             conducted: [[false; 2]; DRIVES],
+            last_conducted_ns: [None; DRIVES],
             run_state: RunState::Stopped,
             streams,
             held,
@@ -270,6 +271,11 @@ impl Simulation {
             }
         }
         self.state.conducted = axes;
+        for d in 0..DRIVES {
+            if axes[d][0] || axes[d][1] {
+                self.state.last_conducted_ns[d] = Some(t_ns + self.h_ns);
+            }
+        }
         let h = self.h_ns as f64 * 1.0e-9;
         let s1 = self.stage_at(t_ns, axes);
         let s2 = self.stage_at(t_ns + self.h_ns / 2, axes);
@@ -450,6 +456,28 @@ impl Simulation {
         None
     }
 
+    /// The local sequencer does not reclose onto running-down motors: their residual flux, out of
+    /// phase with the supply, draws more than the short-circuit setting (measured: 2.7–3.3 kA
+    /// RMS for restarts 0.2–0.5 s after a stop, 2.2 kA after 1 s, against 2.4 kA). A remote
+    /// controller is not stopped: that is its own logic under test.
+    /// Only drives that are open now count: one still conducting is not reclosed.
+    fn check_restart_lockout(&self, now_ns: u64) -> Result<(), Refusal> {
+        let lockout_ns = (self.params.sequencer.restart_lockout_s * 1.0e9).round() as u64;
+        let mut free_at = None;
+        for d in 0..DRIVES {
+            let open = !self.state.conducted[d].iter().any(|&a| a);
+            if let (true, Some(last)) = (open, self.state.last_conducted_ns[d]) {
+                free_at = free_at.max(Some(last.saturating_add(lockout_ns)));
+            }
+        }
+        match free_at {
+            Some(t) if now_ns < t => {
+                Err(Refusal::RestartLockout { remaining_s: (t - now_ns) as f64 * 1.0e-9 })
+            }
+            _ => Ok(()),
+        }
+    }
+
     fn try_apply(&mut self, cmd: &Command) -> Result<(), Refusal> {
         let now = self.now_ns();
         match *cmd {
@@ -460,6 +488,7 @@ impl Simulation {
                 match self.state.control_mode {
                     ControlMode::Local => {
                         if !self.state.sequencer.on {
+                            self.check_restart_lockout(now)?;
                             self.state.sequencer.start(now, order);
                         }
                     }

@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 
 pub const MAGIC: [u8; 8] = *b"SCRSNAP\0";
 /// Bumped whenever [`SimState`] or [`Params`] change shape.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 const HEADER_LEN: usize = 8 + 4 + 8 + 8;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -162,7 +162,10 @@ mod tests {
         let mut v2 = bytes.clone();
         v2[8] = 9;
         let e = Snapshot::from_bytes(&v2).unwrap_err();
-        assert_eq!(e.to_string(), "snapshot format version 9, this build reads version 1");
+        assert_eq!(
+            e.to_string(),
+            format!("snapshot format version 9, this build reads version {FORMAT_VERSION}")
+        );
         assert_eq!(Snapshot::from_bytes(b"hello"), Err(SnapshotError::BadMagic));
     }
 }

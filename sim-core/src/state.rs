@@ -36,6 +36,8 @@ pub struct SimState {
     pub rms: Vec<SlidingRms>,
     /// Per drive and axis: conducted during the last substep (to project ψ_s on opening).
     pub conducted: [[bool; 2]; DRIVES],
+    /// Per drive: sim time at which it last conducted (ns), for the sequencer's restart lockout.
+    pub last_conducted_ns: [Option<u64>; DRIVES],
     pub run_state: RunState,
     pub streams: [StreamPosition; CHANNELS],
     pub held: [f64; CHANNELS],

@@ -303,6 +303,14 @@ fn lost_phase_trips_asymmetry_on_its_drive_only_and_blocks_reset_until_cleared()
     let o = pl.step_with(&[Command::ClearFault(Some(FaultKind::PhaseLoss)), Command::Reset]).clone();
     assert_eq!(o.verdicts(), &[Verdict::Accepted, Verdict::Accepted]);
     assert!(o.trips.iter().all(Option::is_none) && o.run_state != RunState::Tripped);
+    // The reset opened the healthy drives too: the restart lockout runs from there.
+    let o = pl.step_with(&[Command::Start { order: Some(StartOrder::AllAtOnce) }]).clone();
+    assert!(
+        matches!(o.verdicts(), [Verdict::Rejected(Refusal::RestartLockout { .. })]),
+        "{:?}",
+        o.verdicts()
+    );
+    pl.run(TICKS_PER_S, |_| {});
     let o = pl.step_with(&[Command::Start { order: Some(StartOrder::AllAtOnce) }]).clone();
     assert_eq!(o.verdicts(), &[Verdict::Accepted]);
     let mut running = false;
@@ -407,13 +415,14 @@ fn short_circuit_record_names_drive_kind_current_and_tick() {
 /// Regression: with the auxiliary drive first, a restart of a still-moving chain is not Running
 /// until the main drives have closed too. (Reclosing onto spinning motors with residual flux
 /// draws more than the 2400 A short-circuit setting, as it would on a real face, so this test
-/// raises the setting to look at the run state alone.)
+/// lifts the restart lockout and raises the setting to look at the run state alone.)
 #[test]
 fn running_waits_for_the_whole_start_sequence() {
     use sim_core::switchgear::RunState;
     use sim_core::{Command, Inputs, Params, Simulation};
     let mut p = Params::joy_bls();
     p.protection.short_circuit_a = 6000.0;
+    p.sequencer.restart_lockout_s = 0.0;
     let mut sim = Simulation::new(p, 1);
     sim.step(&Inputs { commands: &[Command::Start { order: None }] });
     for _ in 0..3000 {
@@ -435,4 +444,74 @@ fn running_waits_for_the_whole_start_sequence() {
         sim.step(&Inputs::default());
     }
     assert_eq!(sim.outputs().run_state, RunState::Running);
+}
+
+/// The local sequencer refuses to reclose onto running-down motors until
+/// `sequencer.restart_lockout_s` after the drives last conducted, saying how long is left; at the
+/// end of the lockout the restart runs up without tripping short-circuit. Without the lockout,
+/// the same early restart trips. A remote controller is not locked out.
+#[test]
+fn a_local_restart_waits_out_the_lockout_and_then_does_not_trip() {
+    use sim_core::ControlMode;
+    let run_then_stop = |p: Params| {
+        let mut sim = Simulation::new(p, 1);
+        sim.step(&Inputs { commands: &[Command::Start { order: None }] });
+        for _ in 0..4000 {
+            sim.step(&Inputs::default());
+        }
+        assert_eq!(sim.outputs().run_state, RunState::Running);
+        sim.step(&Inputs { commands: &[Command::Stop] });
+        sim
+    };
+    let start = [Command::Start { order: None }];
+    let p = Params::joy_bls();
+    assert_eq!(p.sequencer.restart_lockout_s, 1.0);
+
+    // 0.3 s after the stop: refused, with the time left.
+    let mut sim = run_then_stop(p.clone());
+    for _ in 0..300 {
+        sim.step(&Inputs::default());
+    }
+    let before = sim.outputs().run_state;
+    let o = sim.step(&Inputs { commands: &start }).clone();
+    let Verdict::Rejected(r @ Refusal::RestartLockout { remaining_s }) = o.verdicts()[0] else {
+        panic!("a start 0.3 s after a stop was not refused: {:?}", o.verdicts());
+    };
+    println!("start 0.3 s after a stop: \"{r}\"");
+    assert!((remaining_s - 0.7).abs() < 0.0011, "{remaining_s} s left");
+    assert!(r.to_string().contains("restart_lockout_s") && r.to_string().contains("0.70 s"));
+    assert_eq!(o.contactor_closed, [false; 3]);
+    assert_eq!(o.run_state, before, "a refused start changes nothing");
+
+    // At the end of the lockout: accepted, and the run-up stays below the short-circuit setting.
+    while sim.step(&Inputs::default()).tick < o.tick + 699 {}
+    let o = sim.step(&Inputs { commands: &start }).clone();
+    assert_eq!(o.verdicts(), &[Verdict::Accepted], "1.0 s after the stop");
+    let mut peak = 0.0f64;
+    for _ in 0..3000 {
+        let o = sim.step(&Inputs::default());
+        assert!(o.trips.iter().all(Option::is_none), "trips {:?}", o.trips);
+        peak = o.current_a.iter().fold(peak, |m, &i| m.max(i));
+    }
+    println!("restart 1.0 s after a stop: peak {peak:.0} A RMS (short-circuit setting 2400 A)");
+    assert_eq!(sim.outputs().run_state, RunState::Running);
+
+    // Without the lockout, the same restart 0.3 s after the stop trips short-circuit.
+    let mut q = p.clone();
+    q.sequencer.restart_lockout_s = 0.0;
+    let mut sim = run_then_stop(q);
+    for _ in 0..300 {
+        sim.step(&Inputs::default());
+    }
+    assert_eq!(sim.step(&Inputs { commands: &start }).verdicts(), &[Verdict::Accepted]);
+    let tripped = (0..1000).any(|_| {
+        sim.step(&Inputs::default()).trips.iter().flatten().any(|t| t.kind == TripKind::ShortCircuit)
+    });
+    assert!(tripped, "reclosing 0.3 s after a stop did not trip: the lockout guards nothing");
+
+    // In remote control the operator's start goes to the controller, lockout or not.
+    let mut sim = run_then_stop(p);
+    sim.step(&Inputs { commands: &[Command::SetControlMode(ControlMode::Remote)] });
+    let o = sim.step(&Inputs { commands: &start });
+    assert_eq!(o.verdicts(), &[Verdict::Accepted]);
 }

@@ -248,6 +248,9 @@ pub enum StartOrder {
 pub struct Sequencer {
     pub start_order: StartOrder,
     pub main_delay_s: f64,
+    /// A local start is refused until this long after the drives last conducted: reclosing
+    /// onto a running-down motor's residual flux trips short-circuit.
+    pub restart_lockout_s: f64,
 }
 
 /// Rotor cages at most (the state layout reserves room for two).

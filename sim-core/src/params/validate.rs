@@ -188,6 +188,7 @@ impl Params {
         c.real("breaker.undervoltage_ratio", self.breaker.undervoltage_ratio, 0.0, 1.0, false)?;
         c.real("breaker.undervoltage_delay_s", self.breaker.undervoltage_delay_s, 0.001, 3600.0, false)?;
         c.non_negative("sequencer.main_delay_s", self.sequencer.main_delay_s, 600.0)?;
+        c.non_negative("sequencer.restart_lockout_s", self.sequencer.restart_lockout_s, 600.0)?;
         Ok(())
     }
 }
