@@ -131,7 +131,20 @@ fn commands_take_effect_and_faults_change_the_physics() {
 
     ok_json(&inst, &["reset"]);
     wait_status(&inst, "Stopped after reset", |s| s["run_state"] == "Stopped" && s["estop"] == false);
-    ok_json(&inst, &["start"]);
+    // The drives opened at the e-stop: a start is refused until the restart lockout (1 s of sim
+    // time) has run out, with the reason; then accepted.
+    let t0 = Instant::now();
+    loop {
+        let o = hmi(&inst, &["start"]);
+        if o.status.success() {
+            break;
+        }
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains("restart lockout") && err.contains("start again in"), "{err}");
+        assert!(t0.elapsed() < PATIENCE, "the lockout never ran out: {err}");
+        std::thread::sleep(Duration::from_millis(100));
+    }
     wait_status(&inst, "Running again", |s| s["run_state"] == "Running");
 
     // Remote control: start/stop become operator commands for the controller.

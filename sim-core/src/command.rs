@@ -137,11 +137,10 @@ impl fmt::Display for Refusal {
             Self::InvalidValue => write!(f, "invalid value"),
             Self::AlreadyRunning => write!(f, "already started"),
             Self::TooManyCommands => write!(f, "too many commands in one tick"),
-            Self::RestartLockout { remaining_s } => write!(
-                f,
-                "restart lockout: the drives stopped conducting less than sequencer.restart_lockout_s ago, \
-                 start again in {remaining_s:.2} s"
-            ),
+            // Short enough for the wire's 96-byte reason.
+            Self::RestartLockout { remaining_s } => {
+                write!(f, "restart lockout (sequencer.restart_lockout_s): start again in {remaining_s:.2} s")
+            }
         }
     }
 }

@@ -480,6 +480,7 @@ fn a_local_restart_waits_out_the_lockout_and_then_does_not_trip() {
     println!("start 0.3 s after a stop: \"{r}\"");
     assert!((remaining_s - 0.7).abs() < 0.0011, "{remaining_s} s left");
     assert!(r.to_string().contains("restart_lockout_s") && r.to_string().contains("0.70 s"));
+    assert!(r.to_string().len() <= 96, "longer than the wire's reason: {r}");
     assert_eq!(o.contactor_closed, [false; 3]);
     assert_eq!(o.run_state, before, "a refused start changes nothing");
 
