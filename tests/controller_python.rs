@@ -12,7 +12,7 @@ use controller_support::*;
 use node_support::*;
 use std::path::PathBuf;
 use std::process::Command;
-use std::time::{Duration, Instant, SystemTime};
+use std::time::SystemTime;
 
 const WATCHDOG_NS: u64 = 100_000_000;
 
@@ -136,7 +136,7 @@ fn the_python_controller_exits_3_without_a_node() {
 /// A lockstep run on S1 with the given controller: every sample and its actions.
 fn lockstep_run(python: bool) -> (Vec<Sample>, Vec<serde_json::Value>) {
     let instance = unique_instance("py-lockstep");
-    let mut node = NodeProc::start(
+    let node = NodeProc::start(
         &instance,
         &[
             "--time",
@@ -155,25 +155,9 @@ fn lockstep_run(python: bool) -> (Vec<Sample>, Vec<serde_json::Value>) {
             "2",
         ],
     );
-    let (bus, sub) = subscribe_when_up(&mut node, 8192);
-    let ticks = bus.ticks().unwrap();
-    let mut ctl = if python { CtlProc::python(&instance, &[]) } else { CtlProc::rust(&instance, &[]) };
-    let mut got = Vec::new();
-    let t0 = Instant::now();
-    loop {
-        let running = node.running();
-        let _ = ticks.wait(Duration::from_millis(20));
-        sub.drain_into(&mut got).unwrap();
-        if !running {
-            break;
-        }
-        assert!(t0.elapsed() < PATIENCE, "the node did not finish: {}", node.stderr());
-    }
-    let done = node.finish();
-    assert!(done.status.success(), "{}", done.stderr);
-    assert!(!done.stderr.contains("no controller command within"), "a lockstep timeout: {}", done.stderr);
-    assert_eq!(ctl.wait_exit().code(), Some(3), "{}", ctl.describe());
-    (got, ctl.actions())
+    lockstep_to_end(node, || {
+        if python { CtlProc::python(&instance, &[]) } else { CtlProc::rust(&instance, &[]) }
+    })
 }
 
 #[test]

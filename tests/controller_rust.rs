@@ -283,7 +283,7 @@ fn a_repeated_heartbeat_does_not_keep_the_watchdog_happy() {
 /// every sample, and the controller's actions.
 fn lockstep_run(seed: &str) -> (Vec<Sample>, Vec<serde_json::Value>) {
     let instance = unique_instance("ctl-lockstep");
-    let mut node = NodeProc::start(
+    let node = NodeProc::start(
         &instance,
         &[
             "--time",
@@ -302,26 +302,8 @@ fn lockstep_run(seed: &str) -> (Vec<Sample>, Vec<serde_json::Value>) {
             "2",
         ],
     );
-    let (bus, sub) = subscribe_when_up(&mut node, 8192);
-    let ticks = bus.ticks().unwrap();
-    let mut ctl = CtlProc::rust(&instance, &[]);
-    let mut got = Vec::new();
-    let t0 = Instant::now();
-    loop {
-        let running = node.running();
-        let _ = ticks.wait(Duration::from_millis(20));
-        sub.drain_into(&mut got).unwrap();
-        if !running {
-            break;
-        }
-        assert!(t0.elapsed() < PATIENCE, "the node did not finish: {}", node.stderr());
-    }
-    let done = node.finish();
-    assert!(done.status.success(), "{}", done.stderr);
-    assert!(!done.stderr.contains("no controller command within"), "a lockstep timeout: {}", done.stderr);
-    // The controller notices the node is gone: exit 3.
-    assert_eq!(ctl.wait_exit().code(), Some(3), "{}", ctl.describe());
-    (got, ctl.actions())
+    // The controller notices the node is gone: exit 3 (checked in the helper).
+    lockstep_to_end(node, || CtlProc::rust(&instance, &[]))
 }
 
 #[test]

@@ -344,3 +344,32 @@ pub fn kill_and_trip(node: &mut NodeProc, ctl: &mut CtlProc, watch: &mut Watch, 
     assert!(ticks * DT_NS >= watchdog_ns / 2, "tripped only {ticks} ticks after the last heartbeat");
     Killed { last_heartbeat_tick, trip_tick, wall_to_trip_ns: trip.wall_time_ns.saturating_sub(killed_at) }
 }
+
+/// Runs a lockstep node (finite `--duration`, `--wait-subscribers 2`) to its end with the
+/// controller `start_ctl` starts once the test's subscriber is up: every sample, and the
+/// controller's actions. The node must end cleanly without a lockstep timeout, and the
+/// controller must notice that it is gone (exit 3).
+pub fn lockstep_to_end(
+    mut node: NodeProc,
+    start_ctl: impl FnOnce() -> CtlProc,
+) -> (Vec<Sample>, Vec<serde_json::Value>) {
+    let (bus, sub) = crate::node_support::subscribe_when_up(&mut node, 8192);
+    let ticks = bus.ticks().unwrap();
+    let mut ctl = start_ctl();
+    let mut got = Vec::new();
+    let t0 = Instant::now();
+    loop {
+        let running = node.running();
+        let _ = ticks.wait(Duration::from_millis(20));
+        sub.drain_into(&mut got).unwrap();
+        if !running {
+            break;
+        }
+        assert!(t0.elapsed() < PATIENCE, "the node did not finish: {}", node.stderr());
+    }
+    let done = node.finish();
+    assert!(done.status.success(), "{}", done.stderr);
+    assert!(!done.stderr.contains("no controller command within"), "a lockstep timeout: {}", done.stderr);
+    assert_eq!(ctl.wait_exit().code(), Some(3), "{}", ctl.describe());
+    (got, ctl.actions())
+}
