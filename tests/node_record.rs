@@ -3,22 +3,22 @@
 //! --verify`; a SIGKILL mid-recording leaves a readable prefix that replays, and the instance
 //! restarts without cleanup; the loop thread allocates nothing for the recording.
 
+#[path = "../bus/tests/common/loop_alloc.rs"]
+mod loop_alloc;
 mod node_support;
 
-use bus::client::Bus;
-use bus::node::{self, LoopEdge, NodeOptions, TimeMode};
+use bus::node::{self, NodeOptions, TimeMode};
 use bus::recorder::RecordOptions;
 use bus::rt::RtRequest;
 use bus::wire::*;
+use loop_alloc::{edge, loop_allocations, open_when_up};
 use node_support::*;
 use sim_core::command::{Command, ControlMode};
 use sim_core::recording::{self, Record};
 use sim_core::{FaultKind, Params};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 const ANSWER: Duration = Duration::from_secs(30);
@@ -181,44 +181,10 @@ fn sigkill_mid_recording_keeps_a_readable_prefix_and_the_instance_restarts() {
 
 // --- The loop thread allocates nothing for the recording (a counting allocator watches it) ---
 
-struct Counting;
-
-thread_local! {
-    static ARMED: Cell<bool> = const { Cell::new(false) };
-}
-static LOOP_ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if ARMED.try_with(Cell::get).unwrap_or(false) {
-            LOOP_ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn edge(e: LoopEdge) {
-    let _ = ARMED.try_with(|a| a.set(e == LoopEdge::Start));
-}
-
 /// A lockstep controller in a thread: answers every sample with the next tick's command and
 /// sends operator requests now and then. Returns the samples it saw.
 fn lockstep_peer(instance: String, done: Arc<AtomicBool>) -> usize {
-    let (bus, samples) = loop {
-        if let Ok(bus) = Bus::open(&instance)
-            && bus.ticks().is_ok()
-            && let Ok(s) = bus.samples(8192)
-        {
-            break (bus, s);
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    };
+    let (bus, samples) = open_when_up(&instance);
     let ctl = bus.controller().unwrap();
     let mut hmi = bus.hmi().unwrap();
     let _ = ctl.send(ControlCommand::all(FOR_NEXT_TICK, 1, true));
@@ -262,7 +228,7 @@ fn recording_in_lockstep_allocates_nothing_on_the_loop_thread() {
     done.store(true, Ordering::Relaxed);
     let received = peer.join().unwrap();
 
-    let n = LOOP_ALLOCATIONS.load(Ordering::Relaxed);
+    let n = loop_allocations();
     // iceoryx2's own, as in bus/tests/loop_allocations.rs: a reference count per loan (sample,
     // truth, status, each event, each reply), about four per request, a few when ports
     // connect; statuses republished while waiting count like the per-tick ones.

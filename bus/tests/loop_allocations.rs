@@ -8,58 +8,25 @@
 //! allows those. One allocation per tick of the node's own
 //! would add 5000 and fail it.
 
-use bus::client::Bus;
-use bus::node::{self, LoopEdge, NodeOptions, TimeMode};
+#[path = "common/loop_alloc.rs"]
+mod loop_alloc;
+
+use bus::node::{self, NodeOptions, TimeMode};
 use bus::rt::RtRequest;
 use bus::wire::{ControlCommand, FOR_NEXT_TICK, HmiRequest};
+use loop_alloc::{edge, loop_allocations, open_when_up};
 use sim_core::command::Command;
 use sim_core::fault::{FaultKind, FaultSpec};
 use sim_core::scenario::TimedCommand;
 use sim_core::{Params, Scenario};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
-
-struct Counting;
-
-thread_local! {
-    static ARMED: Cell<bool> = const { Cell::new(false) };
-}
-static LOOP_ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if ARMED.try_with(Cell::get).unwrap_or(false) {
-            LOOP_ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn edge(e: LoopEdge) {
-    let _ = ARMED.try_with(|a| a.set(e == LoopEdge::Start));
-}
 
 /// Subscribes, streams controller commands and sends requests until `done`; returns the
 /// number of samples received.
 fn peer(instance: String, done: Arc<AtomicBool>) -> usize {
-    let (bus, samples) = loop {
-        if let Ok(bus) = Bus::open(&instance)
-            && bus.ticks().is_ok()
-            && let Ok(s) = bus.samples(8192)
-        {
-            break (bus, s);
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    };
+    let (bus, samples) = open_when_up(&instance);
     let ctl = bus.controller().unwrap();
     let mut hmi = bus.hmi().unwrap();
     let mut got = Vec::new();
@@ -102,7 +69,7 @@ fn the_loop_thread_allocates_nothing_of_its_own() {
     done.store(true, Ordering::Relaxed);
     let received = peer.join().unwrap();
 
-    let n = LOOP_ALLOCATIONS.load(Ordering::Relaxed);
+    let n = loop_allocations();
     // Per tick: sample, truth, status; per event one loan; per request a reply loan, the
     // request's own count and the connection updates a request-response exchange makes (about
     // one more); a few set-ups when ports connect.
