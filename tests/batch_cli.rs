@@ -1,30 +1,10 @@
 //! End-to-end tests of `scraper-sim batch`: files, manifest, determinism and bad input.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod cli_support;
 
-fn bin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_scraper-sim"));
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
-    c
-}
-
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(name: &str) -> Self {
-        let p = std::env::temp_dir().join(format!("scraper-batch-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&p);
-        std::fs::create_dir_all(&p).unwrap();
-        Self(p)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
+use cli_support::*;
+use std::path::Path;
+use std::process::Output;
 
 fn batch(out: &Path, extra: &[&str]) -> Output {
     let mut c = bin();

@@ -3,40 +3,14 @@
 //! makes `motor`, `batch` and `run` exit 2 with one line naming the file, the field and what is
 //! allowed, before anything runs (no node is started, no dataset is written).
 
-use std::path::{Path, PathBuf};
+mod cli_support;
+
+use cli_support::*;
+use std::path::Path;
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
 const BASE: &str = include_str!("../configs/joy-bls.toml");
-
-fn bin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_scraper-sim"));
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
-    c
-}
-
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(name: &str) -> Self {
-        let p = std::env::temp_dir().join(format!("scraper-hardening-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&p);
-        std::fs::create_dir_all(&p).unwrap();
-        Self(p)
-    }
-
-    fn file(&self, name: &str, bytes: &[u8]) -> PathBuf {
-        let p = self.0.join(name);
-        std::fs::write(&p, bytes).unwrap();
-        p
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
 
 /// The base file with `from` replaced by `to` (which must occur).
 fn edit(from: &str, to: &str) -> Vec<u8> {

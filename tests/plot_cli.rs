@@ -1,33 +1,16 @@
 //! `scraper-sim plot` end to end: synthetic dataset files in, PNG and SVG figures out.
 
+mod cli_support;
+
+use cli_support::*;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
-use std::time::{SystemTime, UNIX_EPOCH};
 
 const HEADER: &str = "t_s,k_z,v_n_m_s,m_gn_nm,m_gp_nm,me0_nm,me1_nm,me2_nm,i0_a,i1_a,i2_a,\
 w0_rad_s,w1_rad_s,w2_rad_s,f_max_n,f_min_n,v_n_meas_m_s,m_gn_meas_nm,m_gp_meas_nm,i0_meas_a,\
 i1_meas_a,i2_meas_a,v_n_norm,m_gn_norm,m_gp_norm,fault,run_state,contactor0,contactor1,\
 contactor2,trip0,trip1,trip2";
-
-/// A temporary directory removed on drop.
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(name: &str) -> Self {
-        let nanos = SystemTime::now().duration_since(UNIX_EPOCH).unwrap().as_nanos();
-        let dir =
-            std::env::temp_dir().join(format!("scraper-sim-plot-cli-{name}-{}-{nanos}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        Self(dir)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
 
 /// A small S8-like run: run-up at 1 s, load ramp, and a fault that scales speed and torque.
 fn write_dataset(dir: &Path, fault: &str, scale: f64) {

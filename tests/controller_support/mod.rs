@@ -5,12 +5,12 @@
 
 #![allow(dead_code)]
 
-use crate::node_support::{NodeProc, PATIENCE};
+use crate::node_support::{ChildProc, NodeProc, PATIENCE};
 use bus::client::{Bus, Subscription};
 use bus::wire::*;
 use sim_core::switchgear::TripKind;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Output, Stdio};
+use std::process::{Command, ExitStatus, Output};
 use std::time::{Duration, Instant};
 
 /// The control tick of `configs/joy-bls.toml`.
@@ -43,25 +43,13 @@ pub fn hmi(instance: &str, args: &[&str]) -> serde_json::Value {
 
 /// A controller process; SIGKILLed (by its PID) and reaped on drop if still running.
 pub struct CtlProc {
-    child: Child,
-    out: PathBuf,
-    err: PathBuf,
-    exited: Option<ExitStatus>,
+    process: ChildProc,
 }
 
 impl CtlProc {
     pub fn spawn(mut cmd: Command, tag: &str) -> Self {
-        let dir = std::env::temp_dir();
-        let out = dir.join(format!("scraper-ctl-{tag}-{}.out", std::process::id()));
-        let err = dir.join(format!("scraper-ctl-{tag}-{}.err", std::process::id()));
-        let child = cmd
-            .current_dir(repo())
-            .stdin(Stdio::null())
-            .stdout(std::fs::File::create(&out).unwrap())
-            .stderr(std::fs::File::create(&err).unwrap())
-            .spawn()
-            .expect("start the controller");
-        Self { child, out, err, exited: None }
+        cmd.current_dir(repo());
+        Self { process: ChildProc::spawn(&mut cmd, &format!("scraper-ctl-{tag}-{}", std::process::id())) }
     }
 
     /// `scraper-ctl --instance <instance> --json --wait-node 60s <extra>`.
@@ -81,53 +69,34 @@ impl CtlProc {
     }
 
     pub fn pid(&self) -> u32 {
-        self.child.id()
+        self.process.pid()
     }
 
     pub fn running(&mut self) -> bool {
-        if self.exited.is_some() {
-            return false;
-        }
-        match self.child.try_wait().unwrap() {
-            Some(s) => {
-                self.exited = Some(s);
-                false
-            }
-            None => true,
-        }
+        self.process.running()
     }
 
     /// SIGKILL to this process only, and reap it.
     pub fn kill9(&mut self) {
-        let _ = self.child.kill();
-        self.exited = Some(self.child.wait().unwrap());
+        self.process.kill();
     }
 
     /// SIGINT to this process only.
     pub fn interrupt(&self) {
-        let s = Command::new("kill").args(["-INT", &self.pid().to_string()]).status().unwrap();
-        assert!(s.success());
+        self.process.signal("-INT");
     }
 
     /// Waits for the exit (SIGKILL after [`PATIENCE`]).
     pub fn wait_exit(&mut self) -> ExitStatus {
-        let t0 = Instant::now();
-        while self.running() {
-            if t0.elapsed() > PATIENCE {
-                self.kill9();
-                break;
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        self.exited.unwrap()
+        self.process.wait_exit()
     }
 
     pub fn stdout(&self) -> String {
-        std::fs::read_to_string(&self.out).unwrap_or_default()
+        self.process.stdout()
     }
 
     pub fn stderr(&self) -> String {
-        std::fs::read_to_string(&self.err).unwrap_or_default()
+        self.process.stderr()
     }
 
     /// Its JSON lines.
@@ -143,17 +112,6 @@ impl CtlProc {
 
     pub fn describe(&self) -> String {
         format!("controller stdout:\n{}\ncontroller stderr:\n{}", self.stdout(), self.stderr())
-    }
-}
-
-impl Drop for CtlProc {
-    fn drop(&mut self) {
-        if self.exited.is_none() {
-            let _ = self.child.kill();
-            let _ = self.child.wait();
-        }
-        let _ = std::fs::remove_file(&self.out);
-        let _ = std::fs::remove_file(&self.err);
     }
 }
 

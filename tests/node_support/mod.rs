@@ -40,13 +40,98 @@ pub fn bin() -> Command {
     c
 }
 
-/// A running node; killed (SIGKILL, by PID) and reaped on drop if still running.
-pub struct NodeProc {
-    pub instance: String,
+/// A child process with its stdout and stderr in temporary files: SIGKILLed (by its PID) and
+/// reaped on drop if still running, and its files removed. The node's and the controllers'
+/// wrappers are built on it.
+pub struct ChildProc {
     child: Child,
     out: PathBuf,
     err: PathBuf,
     exited: Option<ExitStatus>,
+}
+
+impl ChildProc {
+    /// Starts `cmd` with stdin closed, stdout and stderr into `<temp>/<stem>.out` and `.err`.
+    pub fn spawn(cmd: &mut Command, stem: &str) -> Self {
+        let dir = std::env::temp_dir();
+        let out = dir.join(format!("{stem}.out"));
+        let err = dir.join(format!("{stem}.err"));
+        let child = cmd
+            .stdin(Stdio::null())
+            .stdout(std::fs::File::create(&out).unwrap())
+            .stderr(std::fs::File::create(&err).unwrap())
+            .spawn()
+            .unwrap_or_else(|e| panic!("start {:?}: {e}", cmd.get_program()));
+        Self { child, out, err, exited: None }
+    }
+
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// Whether the process is still running.
+    pub fn running(&mut self) -> bool {
+        if self.exited.is_some() {
+            return false;
+        }
+        match self.child.try_wait().unwrap() {
+            Some(s) => {
+                self.exited = Some(s);
+                false
+            }
+            None => true,
+        }
+    }
+
+    /// SIGKILL to this child only, and reap it.
+    pub fn kill(&mut self) {
+        let _ = self.child.kill();
+        self.exited = Some(self.child.wait().unwrap());
+    }
+
+    /// `kill <sig> <pid>` to this child only.
+    pub fn signal(&self, sig: &str) {
+        let s = Command::new("kill").args([sig, &self.pid().to_string()]).status().expect("run kill");
+        assert!(s.success(), "kill {sig} {}", self.pid());
+    }
+
+    /// Waits for the exit (SIGKILL after [`PATIENCE`]).
+    pub fn wait_exit(&mut self) -> ExitStatus {
+        let t0 = Instant::now();
+        while self.running() {
+            if t0.elapsed() > PATIENCE {
+                self.kill();
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        self.exited.unwrap()
+    }
+
+    pub fn stdout(&self) -> String {
+        std::fs::read_to_string(&self.out).unwrap_or_default()
+    }
+
+    pub fn stderr(&self) -> String {
+        std::fs::read_to_string(&self.err).unwrap_or_default()
+    }
+}
+
+impl Drop for ChildProc {
+    fn drop(&mut self) {
+        if self.exited.is_none() {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+        let _ = std::fs::remove_file(&self.out);
+        let _ = std::fs::remove_file(&self.err);
+    }
+}
+
+/// A running node; killed (SIGKILL, by PID) and reaped on drop if still running.
+pub struct NodeProc {
+    pub instance: String,
+    process: ChildProc,
     /// The iceoryx2 configuration the node runs under.
     pub config: bus::services::Config,
 }
@@ -67,41 +152,23 @@ impl NodeProc {
     /// Like [`NodeProc::start`], under its own iceoryx2 prefix (`SCRAPER_IOX_PREFIX`): nothing
     /// outside sees its nodes or services.
     pub fn start_with_prefix(instance: &str, args: &[&str], prefix: Option<&str>) -> Self {
-        let dir = std::env::temp_dir();
-        let out = dir.join(format!("scraper-{instance}.out"));
-        let err = dir.join(format!("scraper-{instance}.err"));
         let mut cmd = bin();
         if let Some(p) = prefix {
             cmd.env(bus::services::PREFIX_ENV, p);
         }
-        let child = cmd
-            .args(["run", "--instance", instance])
-            .args(args)
-            .stdin(Stdio::null())
-            .stdout(std::fs::File::create(&out).unwrap())
-            .stderr(std::fs::File::create(&err).unwrap())
-            .spawn()
-            .expect("start scraper-sim run");
+        cmd.args(["run", "--instance", instance]).args(args);
+        let process = ChildProc::spawn(&mut cmd, &format!("scraper-{instance}"));
         let config = bus::services::config_with(prefix, None).unwrap();
-        Self { instance: instance.to_owned(), child, out, err, exited: None, config }
+        Self { instance: instance.to_owned(), process, config }
     }
 
     pub fn pid(&self) -> u32 {
-        self.child.id()
+        self.process.pid()
     }
 
     /// Whether the process is still running.
     pub fn running(&mut self) -> bool {
-        if self.exited.is_some() {
-            return false;
-        }
-        match self.child.try_wait().unwrap() {
-            Some(s) => {
-                self.exited = Some(s);
-                false
-            }
-            None => true,
-        }
+        self.process.running()
     }
 
     /// Opens the instance once the node's services exist (panics if the node exits first).
@@ -134,50 +201,22 @@ impl NodeProc {
 
     /// Sends SIGINT to this child only.
     pub fn interrupt(&self) {
-        self.signal("-INT");
+        self.process.signal("-INT");
     }
 
     /// SIGKILL to this child only, and reap it.
     pub fn kill(&mut self) {
-        let _ = self.child.kill();
-        self.exited = Some(self.child.wait().unwrap());
-    }
-
-    fn signal(&self, sig: &str) {
-        let s = Command::new("kill").args([sig, &self.pid().to_string()]).status().expect("run kill");
-        assert!(s.success());
+        self.process.kill();
     }
 
     pub fn stderr(&self) -> String {
-        std::fs::read_to_string(&self.err).unwrap_or_default()
+        self.process.stderr()
     }
 
     /// Waits for the exit (SIGKILL after [`PATIENCE`]).
     pub fn finish(mut self) -> Finished {
-        let t0 = Instant::now();
-        while self.running() {
-            if t0.elapsed() > PATIENCE {
-                self.kill();
-                break;
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        Finished {
-            status: self.exited.unwrap(),
-            stdout: std::fs::read_to_string(&self.out).unwrap_or_default(),
-            stderr: std::fs::read_to_string(&self.err).unwrap_or_default(),
-        }
-    }
-}
-
-impl Drop for NodeProc {
-    fn drop(&mut self) {
-        if self.exited.is_none() {
-            let _ = self.child.kill();
-            let _ = self.child.wait();
-        }
-        let _ = std::fs::remove_file(&self.out);
-        let _ = std::fs::remove_file(&self.err);
+        let status = self.process.wait_exit();
+        Finished { status, stdout: self.process.stdout(), stderr: self.process.stderr() }
     }
 }
 
