@@ -412,24 +412,28 @@ fn short_circuit_record_names_drive_kind_current_and_tick() {
     assert!(Refusal::TripLatched { drive: 0 }.to_string().contains("reset"));
 }
 
+/// A local start, `ticks` of running (asserted Running), then a stop on the next tick.
+fn started_then_stopped(p: Params, ticks: u64) -> Simulation {
+    let mut sim = Simulation::new(p, 1);
+    sim.step(&Inputs { commands: &[Command::Start { order: None }] });
+    for _ in 0..ticks {
+        sim.step(&Inputs::default());
+    }
+    assert_eq!(sim.outputs().run_state, RunState::Running);
+    sim.step(&Inputs { commands: &[Command::Stop] });
+    sim
+}
+
 /// Regression: with the auxiliary drive first, a restart of a still-moving chain is not Running
 /// until the main drives have closed too. (Reclosing onto spinning motors with residual flux
 /// draws more than the 2400 A short-circuit setting, as it would on a real face, so this test
 /// lifts the restart lockout and raises the setting to look at the run state alone.)
 #[test]
 fn running_waits_for_the_whole_start_sequence() {
-    use sim_core::switchgear::RunState;
-    use sim_core::{Command, Inputs, Params, Simulation};
     let mut p = Params::joy_bls();
     p.protection.short_circuit_a = 6000.0;
     p.sequencer.restart_lockout_s = 0.0;
-    let mut sim = Simulation::new(p, 1);
-    sim.step(&Inputs { commands: &[Command::Start { order: None }] });
-    for _ in 0..3000 {
-        sim.step(&Inputs::default());
-    }
-    assert_eq!(sim.outputs().run_state, RunState::Running);
-    sim.step(&Inputs { commands: &[Command::Stop] });
+    let mut sim = started_then_stopped(p, 3000);
     for _ in 0..20 {
         sim.step(&Inputs::default());
     }
@@ -453,22 +457,12 @@ fn running_waits_for_the_whole_start_sequence() {
 #[test]
 fn a_local_restart_waits_out_the_lockout_and_then_does_not_trip() {
     use sim_core::ControlMode;
-    let run_then_stop = |p: Params| {
-        let mut sim = Simulation::new(p, 1);
-        sim.step(&Inputs { commands: &[Command::Start { order: None }] });
-        for _ in 0..4000 {
-            sim.step(&Inputs::default());
-        }
-        assert_eq!(sim.outputs().run_state, RunState::Running);
-        sim.step(&Inputs { commands: &[Command::Stop] });
-        sim
-    };
     let start = [Command::Start { order: None }];
     let p = Params::joy_bls();
     assert_eq!(p.sequencer.restart_lockout_s, 1.0);
 
     // 0.3 s after the stop: refused, with the time left.
-    let mut sim = run_then_stop(p.clone());
+    let mut sim = started_then_stopped(p.clone(), 4000);
     for _ in 0..300 {
         sim.step(&Inputs::default());
     }
@@ -500,7 +494,7 @@ fn a_local_restart_waits_out_the_lockout_and_then_does_not_trip() {
     // Without the lockout, the same restart 0.3 s after the stop trips short-circuit.
     let mut q = p.clone();
     q.sequencer.restart_lockout_s = 0.0;
-    let mut sim = run_then_stop(q);
+    let mut sim = started_then_stopped(q, 4000);
     for _ in 0..300 {
         sim.step(&Inputs::default());
     }
@@ -511,7 +505,7 @@ fn a_local_restart_waits_out_the_lockout_and_then_does_not_trip() {
     assert!(tripped, "reclosing 0.3 s after a stop did not trip: the lockout guards nothing");
 
     // In remote control the operator's start goes to the controller, lockout or not.
-    let mut sim = run_then_stop(p);
+    let mut sim = started_then_stopped(p, 4000);
     sim.step(&Inputs { commands: &[Command::SetControlMode(ControlMode::Remote)] });
     let o = sim.step(&Inputs { commands: &start });
     assert_eq!(o.verdicts(), &[Verdict::Accepted]);
