@@ -10,27 +10,6 @@ use std::time::{Duration, Instant};
 
 const TICK_NS: u64 = 1_000_000;
 
-/// Collects every sample of a node that runs for a fixed duration, until it exits.
-fn collect_until_exit(
-    node: &mut NodeProc,
-    subs: &[bus::client::Subscription<Sample>],
-    ticks: &bus::client::TickListener,
-) -> Vec<Vec<Sample>> {
-    let mut got = vec![Vec::new(); subs.len()];
-    let t0 = Instant::now();
-    loop {
-        let running = node.running();
-        let _ = ticks.wait(Duration::from_millis(50));
-        for (s, g) in subs.iter().zip(got.iter_mut()) {
-            s.drain_into(g).unwrap();
-        }
-        if !running {
-            return got;
-        }
-        assert!(t0.elapsed() < PATIENCE, "node did not finish: {}", node.stderr());
-    }
-}
-
 #[test]
 fn eight_deep_subscribers_see_every_tick() {
     let instance = unique_instance("every-tick");
@@ -44,7 +23,7 @@ fn eight_deep_subscribers_see_every_tick() {
         subs.push(bus.samples(8192).unwrap());
     }
     let ticks = bus.ticks().unwrap();
-    let got = collect_until_exit(&mut node, &subs, &ticks);
+    let got = node.samples_until_exit(&subs, &ticks);
     let done = node.finish();
     assert!(done.status.success(), "{}", done.stderr);
     for (i, g) in got.iter().enumerate() {
@@ -200,7 +179,7 @@ fn recorded_run(time: &str) -> Vec<Sample> {
     );
     let (bus, sub) = subscribe_when_up(&mut node, 8192);
     let ticks = bus.ticks().unwrap();
-    let mut got = collect_until_exit(&mut node, std::slice::from_ref(&sub), &ticks);
+    let mut got = node.samples_until_exit(std::slice::from_ref(&sub), &ticks);
     let done = node.finish();
     assert!(done.status.success(), "{}", done.stderr);
     got.pop().unwrap()

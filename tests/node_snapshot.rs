@@ -5,7 +5,6 @@
 
 mod node_support;
 
-use bus::client::{Subscription, TickListener};
 use bus::wire::*;
 use node_support::*;
 use sim_core::snapshot::Snapshot;
@@ -19,21 +18,6 @@ fn temp(name: &str) -> PathBuf {
     std::env::temp_dir().join(format!("scraper-node-snapshot-{name}-{}", std::process::id()))
 }
 
-/// Every sample of a node until it exits.
-fn collect_until_exit(node: &mut NodeProc, sub: &Subscription<Sample>, ticks: &TickListener) -> Vec<Sample> {
-    let mut got = Vec::new();
-    let t0 = Instant::now();
-    loop {
-        let running = node.running();
-        let _ = ticks.wait(Duration::from_millis(50));
-        sub.drain_into(&mut got).unwrap();
-        if !running {
-            return got;
-        }
-        assert!(t0.elapsed() < PATIENCE, "node did not finish: {}", node.stderr());
-    }
-}
-
 /// `scraper-sim run <args> --wait-subscribers 1`: every sample, and the exit report.
 fn run_all(tag: &str, args: &[&str]) -> (Vec<Sample>, String) {
     let instance = unique_instance(tag);
@@ -42,7 +26,7 @@ fn run_all(tag: &str, args: &[&str]) -> (Vec<Sample>, String) {
     let mut node = NodeProc::start(&instance, &all);
     let (bus, sub) = subscribe_when_up(&mut node, 8192);
     let ticks = bus.ticks().unwrap();
-    let got = collect_until_exit(&mut node, &sub, &ticks);
+    let got = node.samples_until_exit(std::slice::from_ref(&sub), &ticks).remove(0);
     let done = node.finish();
     assert!(done.status.success(), "{args:?}: {}", done.stderr);
     (got, done.stdout)
@@ -92,7 +76,7 @@ fn a_snapshot_of_a_running_node_continues_bit_identically() {
     // The reply comes once the file is written.
     let s = Snapshot::from_bytes(&std::fs::read(&snap).unwrap()).unwrap();
     assert_eq!((s.state.tick, s.seed), (t, 7));
-    let a = collect_until_exit(&mut node, &sub, &ticks);
+    let a = node.samples_until_exit(std::slice::from_ref(&sub), &ticks).remove(0);
     let done = node.finish();
     assert!(done.status.success(), "{}", done.stderr);
     assert!(done.stdout.contains("snapshots written 1"), "{}", done.stdout);

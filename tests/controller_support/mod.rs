@@ -314,17 +314,7 @@ pub fn lockstep_to_end(
     let (bus, sub) = crate::node_support::subscribe_when_up(&mut node, 8192);
     let ticks = bus.ticks().unwrap();
     let mut ctl = start_ctl();
-    let mut got = Vec::new();
-    let t0 = Instant::now();
-    loop {
-        let running = node.running();
-        let _ = ticks.wait(Duration::from_millis(20));
-        sub.drain_into(&mut got).unwrap();
-        if !running {
-            break;
-        }
-        assert!(t0.elapsed() < PATIENCE, "the node did not finish: {}", node.stderr());
-    }
+    let got = node.samples_until_exit(std::slice::from_ref(&sub), &ticks).remove(0);
     let done = node.finish();
     assert!(done.status.success(), "{}", done.stderr);
     assert!(!done.stderr.contains("no controller command within"), "a lockstep timeout: {}", done.stderr);

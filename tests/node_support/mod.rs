@@ -3,7 +3,7 @@
 
 #![allow(dead_code)]
 
-use bus::client::{Bus, Subscription};
+use bus::client::{Bus, Subscription, TickListener};
 use bus::wire::Sample;
 use std::path::PathBuf;
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -211,6 +211,28 @@ impl NodeProc {
 
     pub fn stderr(&self) -> String {
         self.process.stderr()
+    }
+
+    /// Every sample each of `subs` receives until the node exits (woken by its ticks), for a
+    /// node that ends by itself (`--duration`).
+    pub fn samples_until_exit(
+        &mut self,
+        subs: &[Subscription<Sample>],
+        ticks: &TickListener,
+    ) -> Vec<Vec<Sample>> {
+        let mut got = vec![Vec::new(); subs.len()];
+        let t0 = Instant::now();
+        loop {
+            let running = self.running();
+            let _ = ticks.wait(Duration::from_millis(50));
+            for (s, g) in subs.iter().zip(got.iter_mut()) {
+                s.drain_into(g).unwrap();
+            }
+            if !running {
+                return got;
+            }
+            assert!(t0.elapsed() < PATIENCE, "node did not finish: {}", self.stderr());
+        }
     }
 
     /// Waits for the exit (SIGKILL after [`PATIENCE`]).
