@@ -135,28 +135,8 @@ fn the_python_controller_exits_3_without_a_node() {
 
 /// A lockstep run on S1 with the given controller: every sample and its actions.
 fn lockstep_run(python: bool) -> (Vec<Sample>, Vec<serde_json::Value>) {
-    let instance = unique_instance("py-lockstep");
-    let node = NodeProc::start(
-        &instance,
-        &[
-            "--time",
-            "lockstep",
-            "--control",
-            "remote",
-            "--rt",
-            "off",
-            "--scenario",
-            "S1",
-            "--seed",
-            "7",
-            "--duration",
-            "4s",
-            "--wait-subscribers",
-            "2",
-        ],
-    );
-    lockstep_to_end(node, || {
-        if python { CtlProc::python(&instance, &[]) } else { CtlProc::rust(&instance, &[]) }
+    lockstep_s1("py-lockstep", "7", "4s", |instance| {
+        if python { CtlProc::python(instance, &[]) } else { CtlProc::rust(instance, &[]) }
     })
 }
 

@@ -282,28 +282,8 @@ fn a_repeated_heartbeat_does_not_keep_the_watchdog_happy() {
 /// A lockstep run of `scraper-ctl` on S1 (the operator's start at 1 s, from the timeline):
 /// every sample, and the controller's actions.
 fn lockstep_run(seed: &str) -> (Vec<Sample>, Vec<serde_json::Value>) {
-    let instance = unique_instance("ctl-lockstep");
-    let node = NodeProc::start(
-        &instance,
-        &[
-            "--time",
-            "lockstep",
-            "--control",
-            "remote",
-            "--rt",
-            "off",
-            "--scenario",
-            "S1",
-            "--seed",
-            seed,
-            "--duration",
-            "5s",
-            "--wait-subscribers",
-            "2",
-        ],
-    );
     // The controller notices the node is gone: exit 3 (checked in the helper).
-    lockstep_to_end(node, || CtlProc::rust(&instance, &[]))
+    lockstep_s1("ctl-lockstep", seed, "5s", |instance| CtlProc::rust(instance, &[]))
 }
 
 #[test]

@@ -303,17 +303,39 @@ pub fn kill_and_trip(node: &mut NodeProc, ctl: &mut CtlProc, watch: &mut Watch, 
     Killed { last_heartbeat_tick, trip_tick, wall_to_trip_ns: trip.wall_time_ns.saturating_sub(killed_at) }
 }
 
-/// Runs a lockstep node (finite `--duration`, `--wait-subscribers 2`) to its end with the
-/// controller `start_ctl` starts once the test's subscriber is up: every sample, and the
+/// A lockstep run of S1 in remote control for `duration` with `seed`, the controller started
+/// by `start_ctl` (given the instance) once the test's subscriber is up: every sample, and the
 /// controller's actions. The node must end cleanly without a lockstep timeout, and the
 /// controller must notice that it is gone (exit 3).
-pub fn lockstep_to_end(
-    mut node: NodeProc,
-    start_ctl: impl FnOnce() -> CtlProc,
+pub fn lockstep_s1(
+    tag: &str,
+    seed: &str,
+    duration: &str,
+    start_ctl: impl FnOnce(&str) -> CtlProc,
 ) -> (Vec<Sample>, Vec<serde_json::Value>) {
+    let instance = crate::node_support::unique_instance(tag);
+    let mut node = NodeProc::start(
+        &instance,
+        &[
+            "--time",
+            "lockstep",
+            "--control",
+            "remote",
+            "--rt",
+            "off",
+            "--scenario",
+            "S1",
+            "--seed",
+            seed,
+            "--duration",
+            duration,
+            "--wait-subscribers",
+            "2",
+        ],
+    );
     let (bus, sub) = crate::node_support::subscribe_when_up(&mut node, 8192);
     let ticks = bus.ticks().unwrap();
-    let mut ctl = start_ctl();
+    let mut ctl = start_ctl(&instance);
     let got = node.samples_until_exit(std::slice::from_ref(&sub), &ticks).remove(0);
     let done = node.finish();
     assert!(done.status.success(), "{}", done.stderr);
