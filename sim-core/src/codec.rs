@@ -4,6 +4,7 @@
 //! error); everything binary goes through these two functions so that the format can move to
 //! postcard without touching callers.
 
+use crate::Error;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
@@ -13,11 +14,11 @@ pub fn encode<T: Serialize>(value: &T) -> Vec<u8> {
 }
 
 /// Decodes a value that must fill `bytes` exactly.
-pub fn decode<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, String> {
-    let (v, used): (T, usize) =
-        bincode::serde::decode_from_slice(bytes, config()).map_err(|e| e.to_string())?;
+pub fn decode<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, Error> {
+    let (v, used): (T, usize) = bincode::serde::decode_from_slice(bytes, config())
+        .map_err(|e| Error::Undecodable { reason: e.to_string() })?;
     if used != bytes.len() {
-        return Err(format!("{} trailing bytes after the value", bytes.len() - used));
+        return Err(Error::TrailingBytes { count: bytes.len() - used });
     }
     Ok(v)
 }

@@ -1,5 +1,6 @@
 //! Faults as data (MODEL.md §12, paper Table 5, plus the phase faults of §2).
 
+use crate::Error;
 use crate::profile::Activation;
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -140,13 +141,20 @@ impl fmt::Display for FaultKind {
 }
 
 impl FromStr for FaultKind {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        CATALOGUE.iter().find(|f| f.id.eq_ignore_ascii_case(s)).map(|f| f.kind).ok_or_else(|| {
-            let ids: Vec<&str> = CATALOGUE.iter().map(|f| f.id).collect();
-            format!("unknown fault `{s}`: expected U0 or one of {}", ids.join(", "))
-        })
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self, Error> {
+        CATALOGUE
+            .iter()
+            .find(|f| f.id.eq_ignore_ascii_case(s))
+            .map(|f| f.kind)
+            .ok_or_else(|| Error::UnknownFault { text: s.to_string() })
     }
+}
+
+/// The catalogue's ids in order, comma-separated (`U1, U2, …`), for messages.
+pub fn catalogue_ids() -> String {
+    let ids: Vec<&str> = CATALOGUE.iter().map(|f| f.id).collect();
+    ids.join(", ")
 }
 
 /// Drives a phase fault acts on, as a bit mask (bit d = drive d).
@@ -174,20 +182,23 @@ impl FaultSpec {
     }
 
     /// Checks the magnitude and times; the reason names the fault and the range.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), Error> {
         let info = self.kind.info();
         let (lo, hi) = info.magnitude_range;
         if !self.magnitude.is_finite() || self.magnitude < lo || self.magnitude > hi {
-            return Err(format!(
-                "{} magnitude {} out of range: allowed {lo} ≤ x ≤ {hi} ({})",
-                info.id, self.magnitude, info.magnitude_unit
-            ));
+            return Err(Error::FaultMagnitude {
+                id: info.id,
+                magnitude: self.magnitude,
+                lo,
+                hi,
+                unit: info.magnitude_unit,
+            });
         }
         if self.activation.end_ns <= self.activation.onset_ns {
-            return Err(format!("{}: end must come after onset", info.id));
+            return Err(Error::FaultEndBeforeOnset { id: info.id });
         }
         if self.drive_mask == 0 || self.drive_mask > ALL_DRIVES {
-            return Err(format!("{}: drive mask {:#b} names no valid drive", info.id, self.drive_mask));
+            return Err(Error::FaultDriveMask { id: info.id, mask: self.drive_mask });
         }
         Ok(())
     }
@@ -264,7 +275,7 @@ mod tests {
         let m = (1 << FaultKind::LowerGutterDust.index()) | (1 << FaultKind::VnTransducer.index());
         assert_eq!(label(m), "U2+U6");
         assert_eq!("u3".parse::<FaultKind>(), Ok(FaultKind::MaterialOverload));
-        assert!("U9".parse::<FaultKind>().unwrap_err().contains("unknown fault"));
+        assert_eq!("U9".parse::<FaultKind>(), Err(Error::UnknownFault { text: "U9".into() }));
     }
 
     #[test]
@@ -274,12 +285,13 @@ mod tests {
         assert_eq!(f.effect(1000), 50.0);
         let mut bad = f;
         bad.magnitude = f64::NAN;
-        assert!(bad.validate().is_err());
+        let e = bad.validate().unwrap_err().to_string();
+        assert!(e.starts_with("U6 magnitude NaN out of range: allowed "), "{e}");
     }
 }
 
 /// Parses a command-line fault: `U0` (none), `U2`, `U2@12.5s` (onset), `U2+U6` (several).
-pub fn parse_fault_arg(s: &str) -> Result<Vec<FaultSpec>, String> {
+pub fn parse_fault_arg(s: &str) -> Result<Vec<FaultSpec>, Error> {
     let mut out = Vec::new();
     for part in s.split('+') {
         let (id, at) = match part.split_once('@') {

@@ -16,6 +16,7 @@
 pub mod codec;
 pub mod command;
 pub mod equivalent_circuit;
+pub mod error;
 pub mod fault;
 pub mod grammar;
 pub mod outputs;
@@ -33,6 +34,7 @@ pub mod transducers;
 pub mod vecmath;
 
 pub use command::{Command, ControlFrame, ControlMode, DriveRequest, Refusal, Verdict};
+pub use error::Error;
 pub use fault::{FaultKind, FaultSpec};
 pub use outputs::Outputs;
 pub use params::{ConfigError, Params};

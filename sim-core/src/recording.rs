@@ -72,7 +72,7 @@ pub enum Damage {
     /// A frame's length field is absurd.
     BadLength { offset: usize, frame: usize, length: u64 },
     /// A frame's checksum matches but its body does not decode.
-    Undecodable { offset: usize, frame: usize, reason: String },
+    Undecodable { offset: usize, frame: usize, reason: crate::Error },
 }
 
 impl std::fmt::Display for Damage {
@@ -193,7 +193,7 @@ pub fn decode(bytes: &[u8]) -> Result<Recording, RecordingError> {
         Err(d) => return Err(RecordingError::BadHeader { offset: 12, reason: d.to_string() }),
     };
     let header: Header =
-        codec::decode(body).map_err(|reason| RecordingError::BadHeader { offset: 12, reason })?;
+        codec::decode(body).map_err(|e| RecordingError::BadHeader { offset: 12, reason: e.to_string() })?;
     let mut records = Vec::new();
     let mut frames = 0;
     let mut damage = None;

@@ -147,13 +147,13 @@ impl fmt::Display for Scenario {
 }
 
 impl FromStr for Scenario {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = crate::Error;
+    fn from_str(s: &str) -> Result<Self, crate::Error> {
         SCENARIOS
             .iter()
             .find(|x| x.id.eq_ignore_ascii_case(s))
             .copied()
-            .ok_or_else(|| format!("unknown scenario `{s}`: expected S1 … S8"))
+            .ok_or_else(|| crate::Error::UnknownScenario { text: s.to_string() })
     }
 }
 

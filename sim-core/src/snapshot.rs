@@ -35,7 +35,7 @@ pub enum SnapshotError {
     #[error("snapshot corrupted: checksum mismatch over bytes {HEADER_LEN}..{end}")]
     Corrupted { end: usize },
     #[error("snapshot body undecodable at offset {HEADER_LEN}: {0}")]
-    Undecodable(String),
+    Undecodable(crate::Error),
     #[error("snapshot state does not fit its params: {0}")]
     Inconsistent(String),
 }

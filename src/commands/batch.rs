@@ -141,7 +141,7 @@ fn plan(params: &Params, args: &BatchArgs, snapshot: Option<&Snapshot>) -> Resul
         args.scenarios
             .split(',')
             .map(|s| s.trim().parse())
-            .collect::<Result<_, String>>()
+            .collect::<Result<_, sim_core::Error>>()
             .map_err(anyhow::Error::msg)?
     };
     let fault_items: Vec<&str> = if args.faults == "all" {
@@ -152,7 +152,7 @@ fn plan(params: &Params, args: &BatchArgs, snapshot: Option<&Snapshot>) -> Resul
     let faults: Vec<_> = fault_items
         .iter()
         .map(|f| sim_core::fault::parse_fault_arg(f.trim()))
-        .collect::<Result<_, String>>()
+        .collect::<Result<_, sim_core::Error>>()
         .map_err(|e| anyhow::anyhow!("--faults: {e}"))?;
     let seeds = match (&args.seeds, snapshot) {
         (None, None) => vec![1],

@@ -86,7 +86,7 @@ pub enum Format {
 /// Figure size in pixels.
 pub const SIZE: (u32, u32) = (1200, 900);
 
-fn parse_scenario(s: &str) -> Result<Scenario, String> {
+fn parse_scenario(s: &str) -> Result<Scenario, sim_core::Error> {
     s.trim().parse::<Scenario>()
 }
 
@@ -103,7 +103,7 @@ fn parse_fault_id(s: &str) -> Result<String, String> {
         if part.eq_ignore_ascii_case("U0") {
             return Err(format!("`{s}`: U0 (healthy) cannot be combined with faults"));
         }
-        mask |= 1 << part.parse::<FaultKind>()?.index();
+        mask |= 1 << part.parse::<FaultKind>().map_err(|e| e.to_string())?.index();
     }
     Ok(sim_core::fault::label(mask))
 }

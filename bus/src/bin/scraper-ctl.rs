@@ -54,7 +54,7 @@ struct Cli {
     thermal_tau: Duration,
 }
 
-fn duration(s: &str) -> Result<Duration, String> {
+fn duration(s: &str) -> Result<Duration, sim_core::Error> {
     sim_core::grammar::parse_duration_ns(s).map(Duration::from_nanos)
 }
 

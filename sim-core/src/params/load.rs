@@ -248,20 +248,22 @@ fn apply_override(table: &mut toml::Table, arg: &str) -> Result<(), ConfigError>
         .and_then(|s| s.as_table_mut())
         .ok_or_else(|| err(format!("unknown section `{section}`")))?;
     let old = slot.get(key).ok_or_else(|| err(format!("unknown field `{key}` in [{section}]")))?;
-    let value = parse_value(raw.trim(), old).map_err(err)?;
+    let value =
+        parse_value(raw.trim(), old).ok_or_else(|| err(format!("`{}` is not a TOML value", raw.trim())))?;
     slot.insert(key.to_string(), value);
     Ok(())
 }
 
 /// Parses a TOML value; a bare word stands for a string, and an integer for a float field.
-fn parse_value(raw: &str, old: &toml::Value) -> Result<toml::Value, String> {
+/// `None` when `raw` is no TOML value.
+fn parse_value(raw: &str, old: &toml::Value) -> Option<toml::Value> {
     let parsed: Result<toml::Table, _> = format!("v = {raw}").parse();
     let value = match parsed {
         Ok(mut t) => t.remove("v").expect("key v"),
         Err(_) if old.is_str() => toml::Value::String(raw.to_string()),
-        Err(_) => return Err(format!("`{raw}` is not a TOML value")),
+        Err(_) => return None,
     };
-    Ok(match (&value, old) {
+    Some(match (&value, old) {
         (toml::Value::Integer(i), toml::Value::Float(_)) => toml::Value::Float(*i as f64),
         _ => value,
     })
