@@ -41,7 +41,20 @@ pub fn one_line(e: &anyhow::Error) -> String {
 #[allow(dead_code)]
 pub struct NoSimulator(pub String);
 
-/// 3 for no simulator, 2 for everything else (bad input, refused, unwritable output).
+/// Marks a verification that ran and found a difference (exit 1): the input was readable, the
+/// answer is "no".
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct Mismatch(pub String);
+
+/// 3 for no simulator, 1 for a verified mismatch, 2 for everything else (bad or damaged input,
+/// refused, unwritable output).
 pub fn exit_code(e: &anyhow::Error) -> u8 {
-    if e.downcast_ref::<NoSimulator>().is_some() { 3 } else { 2 }
+    if e.downcast_ref::<NoSimulator>().is_some() {
+        3
+    } else if e.downcast_ref::<Mismatch>().is_some() {
+        1
+    } else {
+        2
+    }
 }

@@ -64,10 +64,10 @@ fn a_node_killed_mid_recording_leaves_a_readable_recording() {
     let bus = record_and_kill(PREFIX, &instance, &killed);
     let size = std::fs::metadata(&killed).unwrap().len();
 
-    // Readable: replay exits 0 and names any damage with its offset.
+    // Readable: replay verifies the intact prefix and names any damage with its offset; it exits
+    // 0 only when no frame was lost, 2 when one was.
     let o = replay(&killed, &["--verify", "--json"]);
     let (out, err) = (String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
-    assert_eq!(o.status.code(), Some(0), "{err}");
     assert!(!err.contains("panicked"), "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}"));
     eprintln!("after SIGKILL at tick ≥ 2000: {size} bytes; replay: {v}; {err}");
@@ -75,6 +75,8 @@ fn a_node_killed_mid_recording_leaves_a_readable_recording() {
     let compared = v["samples_compared"].as_u64().unwrap();
     // Up to the last complete frame: the writer flushes a frame at least every few hundred ms.
     assert!(compared >= 1000, "only {compared} samples survived: {v}");
+    let want = if v["damage"].is_null() { 0 } else { 2 };
+    assert_eq!(o.status.code(), Some(want), "{err}");
     match v["damage"].as_str() {
         Some(d) => {
             assert!(d.contains("truncated") && d.contains("offset"), "{d}");

@@ -1,5 +1,6 @@
 //! `scraper-sim replay` on recordings made in-process with sim-core: verify passes on an honest
-//! recording, names the first difference on a doctored one, and reports damage precisely.
+//! recording (exit 0), names the first difference on a doctored one (exit 1), and reports damage
+//! precisely (exit 2 under `--verify`, after verifying the intact prefix).
 
 use sim_core::recording::{self, Header, Record};
 use sim_core::{Command, ControlMode, FaultKind, FaultSpec, Inputs, Params, Simulation};
@@ -12,6 +13,11 @@ fn temp(name: &str) -> PathBuf {
 
 /// A 1.5 s run with a start, a load ramp and a fault, recorded with its samples.
 fn recording(tamper_tick: Option<u64>) -> Vec<u8> {
+    recording_with(tamper_tick, 0)
+}
+
+/// As [`recording`], with the end record's state checksum XORed with `checksum_xor`.
+fn recording_with(tamper_tick: Option<u64>, checksum_xor: u64) -> Vec<u8> {
     let params = Params::joy_bls();
     let mut sim = Simulation::new(params.clone(), 7);
     let header = Header {
@@ -48,7 +54,7 @@ fn recording(tamper_tick: Option<u64>) -> Vec<u8> {
             block.clear();
         }
     }
-    block.push(Record::End { last_tick: 1499, state_checksum: sim.state().checksum() });
+    block.push(Record::End { last_tick: 1499, state_checksum: sim.state().checksum() ^ checksum_xor });
     file.extend_from_slice(&recording::encode_block(&block));
     file
 }
@@ -83,8 +89,61 @@ fn a_doctored_sample_is_named_with_tick_channel_and_both_values() {
     let path = temp("doctored");
     std::fs::write(&path, recording(Some(1234))).unwrap();
     let (code, _, err) = replay(&path, &["--verify"]);
-    assert_eq!(code, Some(2));
+    assert_eq!(code, Some(1), "a mismatch exits 1: {err}");
     assert!(err.contains("tick 1234") && err.contains("channel v_n") && err.contains("recorded"), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    let (code, out, _) = replay(&path, &["--verify", "--json"]);
+    assert_eq!(code, Some(1));
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["identical"], false, "{v}");
+    assert_eq!(v["first_difference"]["tick"], 1234, "{v}");
+    // Without --verify the replay itself succeeds.
+    let (code, _, err) = replay(&path, &[]);
+    assert_eq!(code, Some(0), "{err}");
+    let _ = std::fs::remove_file(&path);
+}
+
+#[test]
+fn another_final_state_checksum_is_a_mismatch() {
+    let path = temp("checksum");
+    std::fs::write(&path, recording_with(None, 1)).unwrap();
+    let (code, out, err) = replay(&path, &["--verify"]);
+    assert_eq!(code, Some(1), "{out}{err}");
+    assert!(err.contains("another state checksum"), "{err}");
+    let _ = std::fs::remove_file(&path);
+}
+
+#[test]
+fn verify_of_a_damaged_file_checks_the_prefix_and_exits_2() {
+    let good = recording(None);
+    let path = temp("verify-damaged");
+    // Truncated in the last frame: the prefix matches, the file is not whole.
+    std::fs::write(&path, &good[..good.len() - 100]).unwrap();
+    let (code, out, err) = replay(&path, &["--verify", "--json"]);
+    assert_eq!(code, Some(2), "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}"));
+    assert_eq!(v["identical"], true, "{v}");
+    assert!(v["samples_compared"].as_u64().unwrap() >= 1000, "{v}");
+    assert!(v["damage"].as_str().unwrap().contains("truncated"), "{v}");
+    let last = err.lines().last().unwrap();
+    assert!(last.starts_with("error: ") && last.contains("truncated") && last.contains("prefix"), "{err}");
+
+    // A flipped byte in the middle of a frame: its checksum fails, the frames before it verify.
+    let mut flipped = good.clone();
+    flipped[good.len() / 2] ^= 0x40;
+    std::fs::write(&path, &flipped).unwrap();
+    let (code, out, err) = replay(&path, &["--verify"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(out.contains("recorded samples compared"), "{out}");
+    assert!(err.contains("corrupted") && err.contains("checksum") && err.contains("prefix"), "{err}");
+    assert!(!out.contains("bit-identical"), "a damaged file is not called identical: {out}");
+
+    // Damaged and doctored before the damage: the mismatch wins (exit 1).
+    let doctored = recording(Some(100));
+    std::fs::write(&path, &doctored[..doctored.len() - 100]).unwrap();
+    let (code, _, err) = replay(&path, &["--verify"]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("tick 100,"), "{err}");
     let _ = std::fs::remove_file(&path);
 }
 
@@ -94,7 +153,7 @@ fn damage_is_reported_and_the_intact_prefix_replays() {
     let path = temp("damaged");
     std::fs::write(&path, &good[..good.len() - 100]).unwrap();
     let (code, out, err) = replay(&path, &["--verify"]);
-    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(code, Some(2), "a damaged file does not verify: {err}");
     assert!(err.contains("truncated") && err.contains("offset"), "{err}");
     let compared: u64 = out.split(';').nth(1).unwrap().split_whitespace().next().unwrap().parse().unwrap();
     assert!((1000..1500).contains(&compared), "only the last block is lost: {out}");

@@ -1,8 +1,12 @@
 //! `scraper-sim replay FILE [--verify] [--out DIR]`: re-runs a recording offline from its
 //! inputs alone; `--verify` compares every recorded sample bit for bit; `--out` writes the
 //! replay as a batch dataset.
+//!
+//! `--verify` exits 0 only when every byte of the file was read and every recorded sample (and
+//! the end record's state checksum) matches; 1 when a sample or the checksum differs; 2 when the
+//! file is damaged or truncated, after verifying and reporting its intact prefix.
 
-use crate::common::CommonArgs;
+use crate::common::{CommonArgs, Mismatch};
 use crate::dataset::manifest::{self, Manifest, RunEntry};
 use crate::dataset::row::{self, HEADER};
 use anyhow::{Context, Result, bail};
@@ -20,7 +24,8 @@ use std::path::PathBuf;
 pub struct ReplayArgs {
     /// The recording (`scraper-sim run --record FILE` or `scraper-hmi record FILE`).
     pub file: PathBuf,
-    /// Compare every recorded sample bit for bit; exit 2 at the first difference.
+    /// Compare every recorded sample bit for bit: exit 0 when all match and the file is whole,
+    /// 1 at the first difference, 2 when the file is damaged (after verifying its intact prefix).
     #[arg(long)]
     pub verify: bool,
     /// Write the replay as a batch dataset (CSV + manifest.json) into this directory.
@@ -150,7 +155,7 @@ pub fn run(_common: &CommonArgs, args: &ReplayArgs) -> Result<()> {
         println!("replayed {ticks} ticks; {verified} recorded samples compared");
     }
     if let (true, Some(d)) = (args.verify, first_difference) {
-        bail!(
+        return Err(Mismatch(format!(
             "replay differs at tick {}, channel {}: recorded {:e} (0x{:016x}), replayed {:e} (0x{:016x})",
             d.tick,
             CHANNEL_NAMES[d.channel],
@@ -158,10 +163,18 @@ pub fn run(_common: &CommonArgs, args: &ReplayArgs) -> Result<()> {
             d.recorded.to_bits(),
             d.replayed,
             d.replayed.to_bits()
-        );
+        ))
+        .into());
     }
     if args.verify && checksum_matches == Some(false) {
-        bail!("replay ends with another state checksum than the recorded run");
+        return Err(Mismatch("replay ends with another state checksum than the recorded run".into()).into());
+    }
+    if let (true, Some(d)) = (args.verify, &rec.damage) {
+        bail!(
+            "{}: {d}: only the intact prefix ({verified} samples, to tick {}) was verified, and it matches",
+            args.file.display(),
+            rec.last_tick().map_or("none".into(), |t| t.to_string())
+        );
     }
     if args.verify && !args.json {
         println!(
