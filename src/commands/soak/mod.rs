@@ -7,6 +7,7 @@
 //! recovers the conveyor after trips, and checks the e-stop and watchdog reaction times.
 
 pub(crate) mod baseline;
+mod plots;
 mod procs;
 mod report;
 mod watch;
@@ -217,10 +218,12 @@ async fn supervise(
             }
         }
         let status = watcher.seen.lock().expect("watch lock").status;
-        if elapsed >= last_health + Duration::from_secs(10) || last_health.is_zero() {
-            if let Some(s) = status {
-                report.health.push(HealthPoint::of(t_s, &s));
-            }
+        // Every 10 s and at the end, from the first status that has measured a tick on.
+        let due = report.health.is_empty() || elapsed >= last_health + Duration::from_secs(10);
+        if (due || elapsed >= total)
+            && let Some(p) = status.and_then(|s| HealthPoint::of(t_s, &s))
+        {
+            report.health.push(p);
             last_health = elapsed;
         }
         if elapsed >= total {

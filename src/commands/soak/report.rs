@@ -1,11 +1,13 @@
-//! The soak's report: the figures, the thresholds it used, a verdict, and PNG plots.
+//! The soak's report: the figures, the thresholds it used, a verdict, and PNG plots. report.json
+//! keeps every figure machine-precise; report.md and the summary round each to a precision a
+//! person reads, with its unit.
 
 use super::baseline::Baseline;
+use super::plots;
 use super::watch::{Seen, SeenTrip};
 use super::{ControllerArg, SoakArgs};
 use anyhow::{Context, Result};
-use bus::wire::{P50, P99, Status};
-use plotters::prelude::*;
+use bus::wire::Status;
 use serde::Serialize;
 use std::path::Path;
 
@@ -35,16 +37,21 @@ pub struct HealthPoint {
 }
 
 impl HealthPoint {
-    pub fn of(t_s: f64, s: &Status) -> Self {
+    /// The status's loop health at wall time `t_s`; `None` before the node has measured a cycle
+    /// (its percentiles are then zeros that were never measured).
+    pub fn of(t_s: f64, s: &Status) -> Option<Self> {
         let h = &s.health;
-        Self {
+        if h.cycle_ns.iter().all(|&c| c == 0) {
+            return None;
+        }
+        Some(Self {
             t_s,
             tick: s.tick,
             lateness_ns: h.lateness_ns,
             compute_ns: h.compute_ns,
             cycle_ns: h.cycle_ns,
             misses: h.misses,
-        }
+        })
     }
 }
 
@@ -101,6 +108,11 @@ pub struct Report {
     pub samples_expected: u64,
     pub sample_gaps: u64,
     pub statuses_received: u64,
+    /// The first and the last tick the subscriber received (none when it received nothing).
+    pub first_sample_tick: Option<u64>,
+    pub last_sample_tick: u64,
+    /// Samples received per second of sim time (index = second); the first and the last second
+    /// may be partial.
     pub per_second_received: Vec<u64>,
     pub resources: Vec<ResourcePoint>,
     pub health: Vec<HealthPoint>,
@@ -125,6 +137,8 @@ impl Report {
             samples_expected: 0,
             sample_gaps: 0,
             statuses_received: 0,
+            first_sample_tick: None,
+            last_sample_tick: 0,
             per_second_received: vec![],
             resources: vec![],
             health: vec![],
@@ -141,6 +155,8 @@ impl Report {
         self.samples_expected = seen.first_tick.map_or(0, |f| seen.last_tick - f + 1);
         self.sample_gaps = seen.gaps;
         self.statuses_received = seen.statuses;
+        self.first_sample_tick = seen.first_tick;
+        self.last_sample_tick = seen.last_tick;
         self.per_second_received = seen.per_second.clone();
         self.trips = seen.trips.clone();
         self.node_report = serde_json::from_str(node_stdout.trim()).unwrap_or(serde_json::Value::Null);
@@ -236,7 +252,7 @@ impl Report {
         self.checks
             .iter()
             .filter(|c| c.verdict == "FAIL")
-            .map(|c| format!("{} = {} {} (limit {})", c.name, c.value, c.unit, c.limit))
+            .map(|c| format!("{} = {} (limit {})", c.name, figure(c.value, c.unit), figure(c.limit, c.unit)))
             .collect()
     }
 
@@ -246,9 +262,9 @@ impl Report {
 
     pub fn summary(&self) -> String {
         format!(
-            "soak {}: {} s, controller {:?}, {} faults injected, {} trips, {}/{} samples, verdict {}",
+            "soak {}: {}, controller {:?}, {} faults injected, {} trips, {}/{} samples, verdict {}",
             self.instance,
-            self.duration_s,
+            figure(self.duration_s, "s"),
             self.controller,
             self.injections.len(),
             self.trips.len(),
@@ -262,33 +278,31 @@ impl Report {
     pub fn write(&self, dir: &Path) -> Result<()> {
         std::fs::write(dir.join("report.json"), serde_json::to_string_pretty(&self.json())? + "\n")
             .with_context(|| format!("cannot write {}", dir.display()))?;
-        self.plot_samples(&dir.join("samples.png"))?;
-        self.plot_health(&dir.join("loop-health.png"))?;
-        self.plot_resources(&dir.join("resources.png"))?;
+        plots::samples(self, &dir.join("samples.png"))?;
+        plots::health(self, &dir.join("loop-health.png"))?;
+        plots::resources(self, &dir.join("resources.png"))?;
         std::fs::write(dir.join("report.md"), self.markdown())?;
         Ok(())
     }
 
     fn markdown(&self) -> String {
         let mut s = format!(
-            "# Soak report: {}\n\n{} s with controller `{:?}`, faults at `{}`, seed {}, watchdog {} ms.\n\n**Verdict: {}**\n\n",
+            "# Soak report: {}\n\n{} with controller `{:?}`, faults at `{}`, seed {}, watchdog {}.\n\n**Verdict: {}**\n\n",
             self.instance,
-            self.duration_s,
+            figure(self.duration_s, "s"),
             self.controller,
             self.fault_rate,
             self.seed,
-            self.watchdog_ms,
+            figure(self.watchdog_ms, "ms"),
             if self.passed() { "PASS" } else { "FAIL" }
         );
         s += "| check | value | limit | verdict |\n|---|---|---|---|\n";
         for c in &self.checks {
             s += &format!(
-                "| {} | {:.3} {} | {} {} | {}{} |\n",
+                "| {} | {} | {} | {}{} |\n",
                 c.name,
-                c.value,
-                c.unit,
-                c.limit,
-                c.unit,
+                figure(c.value, c.unit),
+                figure(c.limit, c.unit),
                 c.verdict,
                 c.note.as_ref().map_or(String::new(), |n| format!(" ({n})"))
             );
@@ -306,16 +320,18 @@ impl Report {
             );
         }
         let n = &self.node_report;
+        let num = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+        let us = |v: &serde_json::Value| figure(num(v) / 1e3, "µs");
         s += &format!(
-            "\nNode: {} ticks, lateness p50 {} ns, p99 {} ns, max {} ns; compute p99 {} ns; misses {}, longest run {}; CPU {} %.\n",
-            n["ticks"],
-            n["lateness"]["p50_ns"],
-            n["lateness"]["p99_ns"],
-            n["lateness"]["max_ns"],
-            n["compute"]["p99_ns"],
-            n["misses"],
-            n["longest_miss_run"],
-            n["cpu_percent"]
+            "\nNode: {} ticks, lateness p50 {}, p99 {}, max {}; compute p99 {}; misses {}, longest run {}; CPU {}.\n",
+            figure(num(&n["ticks"]), ""),
+            us(&n["lateness"]["p50_ns"]),
+            us(&n["lateness"]["p99_ns"]),
+            us(&n["lateness"]["max_ns"]),
+            us(&n["compute"]["p99_ns"]),
+            figure(num(&n["misses"]), ""),
+            figure(num(&n["longest_miss_run"]), ""),
+            figure(num(&n["cpu_percent"]), "%")
         );
         s += &format!(
             "\nSamples: {} received of {} expected, {} lost in gaps.\n",
@@ -342,98 +358,88 @@ impl Report {
         s += "\n![samples](samples.png)\n\n![loop health](loop-health.png)\n\n![resources](resources.png)\n";
         s
     }
+}
 
-    fn plot_samples(&self, path: &Path) -> Result<()> {
-        let per_s = (1_000_000_000 / self.tick_ns) as f64;
-        let pts: Vec<(f64, f64)> =
-            self.per_second_received.iter().enumerate().map(|(i, n)| (i as f64, *n as f64)).collect();
-        line_chart(
-            path,
-            "samples per second of sim time: received vs expected",
-            "sim time [s]",
-            "samples",
-            &[
-                ("received", pts.clone(), BLUE),
-                ("expected", pts.iter().map(|(t, _)| (*t, per_s)).collect(), RED),
-            ],
-        )
+/// A figure for a person: counts (ticks, samples, fds, KiB, none) as integers, ms and µs to 0.1,
+/// % to 0.001 below 1 % (the miss limit is 0.1 %) and to 0.1 above, seconds to 0.1 unless
+/// whole; never a NaN (`n/a`) or an `inf` (`never`).
+pub fn figure(v: f64, unit: &str) -> String {
+    if v.is_nan() {
+        return "n/a".into();
     }
-
-    fn plot_health(&self, path: &Path) -> Result<()> {
-        let us = |f: &dyn Fn(&HealthPoint) -> u64| -> Vec<(f64, f64)> {
-            self.health.iter().map(|h| (h.t_s, f(h) as f64 / 1e3)).collect()
-        };
-        // The maximum (VM spikes of milliseconds) is in the report; it would flatten the rest here.
-        line_chart(
-            path,
-            "loop health (cumulative percentiles), snapshots every 10 s",
-            "wall time [s]",
-            "µs",
-            &[
-                ("lateness p50", us(&|h| h.lateness_ns[P50]), BLUE),
-                ("lateness p99", us(&|h| h.lateness_ns[P99]), RED),
-                ("compute p99", us(&|h| h.compute_ns[P99]), GREEN),
-                ("cycle p99 − tick", us(&|h| h.cycle_ns[P99].saturating_sub(self.tick_ns)), MAGENTA),
-            ],
-        )
+    if v.is_infinite() {
+        return "never".into();
     }
-
-    fn plot_resources(&self, path: &Path) -> Result<()> {
-        let mut series = Vec::new();
-        for (p, colour) in [("node", BLUE), ("controller", RED), ("soak", GREEN)] {
-            series.push((
-                format!("{p} RSS [MiB]"),
-                self.resources
-                    .iter()
-                    .filter(|r| r.process == p)
-                    .map(|r| (r.t_s, r.rss_kib as f64 / 1024.0))
-                    .collect::<Vec<_>>(),
-                colour,
-            ));
-            let light = RGBColor(colour.0 / 2 + 127, colour.1 / 2 + 127, colour.2 / 2 + 127);
-            series.push((
-                format!("{p} open files"),
-                self.resources.iter().filter(|r| r.process == p).map(|r| (r.t_s, r.fds as f64)).collect(),
-                light,
-            ));
-        }
-        let named: Vec<Series<'_>> = series.iter().map(|(n, p, c)| (n.as_str(), p.clone(), *c)).collect();
-        line_chart(path, "RSS and open files per process", "wall time [s]", "MiB / count", &named)
+    let n = match unit {
+        "ms" | "µs" => format!("{v:.1}"),
+        "%" if v.abs() < 1.0 => format!("{v:.3}"),
+        "%" => format!("{v:.1}"),
+        "s" if v.fract() != 0.0 => format!("{v:.1}"),
+        _ => format!("{v:.0}"),
+    };
+    match unit {
+        "" => n,
+        "%" => format!("{n} %"),
+        u => format!("{n} {u}"),
     }
 }
 
-/// One named, coloured line of points.
-type Series<'a> = (&'a str, Vec<(f64, f64)>, RGBColor);
+#[cfg(test)]
+pub(super) mod tests_support {
+    use super::Report;
+    use crate::commands::soak::{ControllerArg, SoakArgs};
 
-/// A simple line chart; an empty series list still draws the axes.
-fn line_chart(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[Series<'_>]) -> Result<()> {
-    crate::commands::plot::ensure_font()?;
-    let root = BitMapBackend::new(path, (1000, 600)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let all = series.iter().flat_map(|s| s.1.iter());
-    let (mut x1, mut y0, mut y1) = (1.0f64, 0.0f64, 1.0f64);
-    for (x, y) in all {
-        if x.is_finite() && y.is_finite() {
-            x1 = x1.max(*x);
-            y0 = y0.min(*y);
-            y1 = y1.max(*y);
-        }
+    /// An empty report of a 20 s soak at `tick_ns`.
+    pub fn report(tick_ns: u64) -> Report {
+        let args = SoakArgs {
+            duration: "20s".into(),
+            controller: ControllerArg::Rust,
+            fault_rate: "4/min".into(),
+            seed: 1,
+            report: "/nonexistent".into(),
+            instance: None,
+            watchdog: "100ms".into(),
+            json: false,
+        };
+        Report::new(&args, "t", 20_000_000_000, 100_000_000, tick_ns)
     }
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 22))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(70)
-        .build_cartesian_2d(0.0..x1, y0..(y1 * 1.1 + 1e-9))?;
-    chart.configure_mesh().x_desc(x_label).y_desc(y_label).draw()?;
-    for (name, pts, colour) in series {
-        let c = *colour;
-        chart
-            .draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(2)))?
-            .label(*name)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn figures_have_a_precision_and_a_unit() {
+        assert_eq!(figure(7.475618776519972, "%"), "7.5 %");
+        assert_eq!(figure(0.0699, "%"), "0.070 %");
+        assert_eq!(figure(0.0, "ticks"), "0 ticks");
+        assert_eq!(figure(98.0, "ms"), "98.0 ms");
+        assert_eq!(figure(137.343, "µs"), "137.3 µs");
+        assert_eq!(figure(1024.0, "KiB"), "1024 KiB");
+        assert_eq!(figure(20.0, "s"), "20 s");
+        assert_eq!(figure(f64::INFINITY, "ticks"), "never");
+        assert_eq!(figure(f64::NAN, "µs"), "n/a");
     }
-    chart.configure_series_labels().border_style(BLACK).background_style(WHITE.mix(0.8)).draw()?;
-    root.present()?;
-    Ok(())
+
+    #[test]
+    fn the_markdown_has_no_raw_floats_and_the_json_keeps_them() {
+        let mut r = tests_support::report(1_000_000);
+        r.node_report = serde_json::json!({"ticks": 20039, "misses": 14, "longest_miss_run": 2,
+            "cpu_percent": 7.475618776519972, "lateness": {"p50_ns": 35391, "p99_ns": 137343, "max_ns": 2559999},
+            "compute": {"p99_ns": 53151}});
+        r.checks.push(Check::new("e-stop effective", 0.0, 1.0, "ticks", true, 0));
+        r.checks.push(Check::reported("deadline misses", 0.06986, 0.1, "%", "no FIFO".into()));
+        let md = r.markdown();
+        assert!(md.contains("| e-stop effective | 0 ticks | 1 ticks | pass |"), "{md}");
+        assert!(md.contains("| deadline misses | 0.070 % | 0.100 % | reported (no FIFO) |"), "{md}");
+        assert!(
+            md.contains("lateness p50 35.4 µs, p99 137.3 µs, max 2560.0 µs; compute p99 53.2 µs"),
+            "{md}"
+        );
+        assert!(md.contains("misses 14, longest run 2; CPU 7.5 %."), "{md}");
+        assert!(md.contains("20 s with controller `Rust`") && md.contains("watchdog 100.0 ms"), "{md}");
+        assert!(!md.contains("7.4756") && !md.contains("0.000 ticks"), "{md}");
+        assert_eq!(r.json()["node_report"]["cpu_percent"], 7.475618776519972);
+    }
 }
