@@ -17,7 +17,8 @@ pub fn samples(r: &Report, path: &Path) -> Result<()> {
         "samples per second of sim time: received vs expected",
         "sim time [s]",
         "samples",
-        &[("received", pts.clone(), BLUE), ("expected", pts.iter().map(|(t, _)| (*t, per_s)).collect(), RED)],
+        // Expected first, so that the received line is drawn on top of it where they agree.
+        &[("expected", pts.iter().map(|(t, _)| (*t, per_s)).collect(), RED), ("received", pts, BLUE)],
     )
 }
 
