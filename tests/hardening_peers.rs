@@ -558,10 +558,9 @@ fn two_nodes_started_at_once_leave_exactly_one() {
 }
 
 /// A node killed while it creates its services leaves a service half made (its static config
-/// never finalised); every later node then fails with `HangsInCreation` until the file under
-/// /tmp/iceoryx2/services is deleted by hand (iceoryx2's dead-node cleanup does not cover it).
+/// never finalised), which iceoryx2's dead-node cleanup does not cover; the next node proves
+/// the creator dead and removes it (`bus::stale`, bug 6), so no kill blocks the instance.
 #[test]
-#[ignore = "bug: a node SIGKILLed during start-up leaves a service hanging in creation: every later node fails"]
 fn a_node_killed_during_start_up_does_not_block_the_next() {
     let _serial = timing_lock();
     let prefix = prefix("startkill");

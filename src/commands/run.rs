@@ -226,12 +226,17 @@ fn announce(opts: &NodeOptions, ready: &Ready) {
         ControlMode::Remote => "remote",
     };
     eprintln!(
-        "node `{}`: {time}, tick {} µs, {control} control, seed {}{extra}{}",
+        "node `{}`: {time}, tick {} µs, {control} control, seed {}{extra}{}{}",
         opts.instance,
         ready.tick_ns / 1000,
         opts.seed,
         if ready.dead_nodes_cleaned > 0 {
             format!(", cleaned the stale resources of {} dead node(s)", ready.dead_nodes_cleaned)
+        } else {
+            String::new()
+        },
+        if ready.half_made_removed > 0 {
+            format!(", removed {} half-made service(s) of killed creators", ready.half_made_removed)
         } else {
             String::new()
         }

@@ -1,8 +1,9 @@
 //! The real-time node: one process per instance that owns the simulation and its services.
 //!
 //! Start-up (allowed to allocate and block): refuse when a live node serves the instance, clean
-//! the stale resources of dead nodes, create the services and ports with every capacity fixed,
-//! start the helper thread and the writer thread (recording header written here), ask for
+//! the stale resources of dead nodes and the half-made services of dead creators
+//! ([`crate::stale`]), create the services and ports with every capacity fixed, start the
+//! helper thread and the writer thread (recording header written here), ask for
 //! SCHED_FIFO, mlockall and a pinned core. Then the loop of [`tick`]: latch → step → publish →
 //! notify → record, paced by the time mode.
 //!
@@ -82,6 +83,7 @@ use crate::health::{self, HealthStats};
 use crate::recorder::{self, RecordOptions, RecordingSummary};
 use crate::rt::{self, RtGrant, RtRequest};
 use crate::services::{self, node_name};
+use crate::stale;
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 use sim_core::command::ControlMode;
@@ -261,6 +263,8 @@ pub struct NodeReport {
 pub struct Ready {
     pub rt: RtGrant,
     pub dead_nodes_cleaned: u64,
+    /// Half-made services of creators killed mid-creation, removed ([`crate::stale`]).
+    pub half_made_removed: u64,
     pub tick_ns: u64,
 }
 
@@ -305,6 +309,7 @@ pub fn run(
     if let Some(pid) = alive {
         return Err(BusError::AlreadyRunning { instance: opts.instance.clone(), pid: Some(pid) });
     }
+    let half_made_removed = stale::remove_half_made(&config, &opts.instance)?.removed.len() as u64;
     let name = NodeName::new(&node_name(&opts.instance))
         .map_err(|e| BusError::iceoryx(format!("node name for `{}`", opts.instance), e))?;
     let node = NodeBuilder::new()
@@ -331,7 +336,9 @@ pub fn run(
         snapshot: opts.from_snapshot.clone(),
         with_samples: r.samples,
     });
-    let ports = ports::NodePorts::create(&node, &opts.instance)?;
+    let ports = stale::create_after_sweep(&config, &opts.instance, || {
+        ports::NodePorts::create(&node, &opts.instance)
+    })?;
 
     let stop = Arc::new(AtomicBool::new(false));
     let (helper, sender) = health::start(stop.clone(), opts.quiet)
@@ -353,7 +360,7 @@ pub fn run(
     }
     timeline.sort_by_key(|c| c.tick);
     let grant = rt::apply(&opts.rt);
-    let ready = Ready { rt: grant, dead_nodes_cleaned, tick_ns: sim.tick_ns() };
+    let ready = Ready { rt: grant, dead_nodes_cleaned, half_made_removed, tick_ns: sim.tick_ns() };
     on_ready(&ready);
 
     ports.wait_for_subscribers(opts.wait_subscribers, &stop);

@@ -1,0 +1,149 @@
+//! Unit tests of [`super`]: each under its own iceoryx2 root directory and prefix, with the
+//! half-made state built exactly as a creator killed mid-creation leaves it (a locked static
+//! config, and, for a creator still at work, its service tag).
+
+use super::*;
+use std::fs::{DirBuilder, OpenOptions};
+use std::os::unix::fs::{DirBuilderExt, OpenOptionsExt};
+use std::time::Duration;
+
+/// An iceoryx2 root of the test's own, removed at the end.
+struct Root {
+    dir: PathBuf,
+    config: Config,
+}
+
+impl Root {
+    fn new(tag: &str) -> Self {
+        let dir = std::env::temp_dir().join(format!("scraper-stale-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let prefix = format!("scraper_test_stale_{tag}_{}_", std::process::id());
+        let mut config = services::config_with(Some(&prefix), Some(dir.to_str().unwrap())).unwrap();
+        // HangsInCreation within 50 ms instead of 1 s.
+        config.global.creation_timeout = Duration::from_millis(50);
+        Self { dir, config }
+    }
+
+    /// What a creator killed after its exclusive create of the static config leaves.
+    fn locked_static_config(&self, instance: &str, leaf: Leaf) -> PathBuf {
+        let path = static_config_path(&self.config, &service_hash(instance, leaf).unwrap());
+        DirBuilder::new().recursive(true).mode(0o750).create(path.parent().unwrap()).unwrap();
+        OpenOptions::new().write(true).create_new(true).mode(0o600).open(&path).unwrap();
+        path
+    }
+
+    fn node(&self) -> Node<ipc::Service> {
+        NodeBuilder::new().config(&self.config).create::<ipc::Service>().unwrap()
+    }
+}
+
+impl Drop for Root {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+fn samples_name(instance: &str) -> ServiceName {
+    services::service_name(instance, Leaf::Samples).unwrap()
+}
+
+#[test]
+fn a_locked_static_config_without_a_live_creator_is_removed_and_the_name_is_usable_again() {
+    let root = Root::new("dead");
+    let path = root.locked_static_config("rig", Leaf::Samples);
+    let node = root.node();
+    // What every later node met: the name hangs in creation.
+    let e = node
+        .service_builder(&samples_name("rig"))
+        .publish_subscribe::<u64>()
+        .open_or_create()
+        .expect_err("a locked static config blocks the name");
+    assert!(format!("{e:?}").contains("HangsInCreation"), "{e:?}");
+
+    let sweep = remove_half_made(&root.config, "rig").unwrap();
+    assert_eq!(sweep.removed, vec![path.clone()]);
+    assert!(sweep.kept.is_empty(), "{sweep:?}");
+    assert!(!path.exists());
+    let _service = node
+        .service_builder(&samples_name("rig"))
+        .publish_subscribe::<u64>()
+        .open_or_create()
+        .expect("the name is usable again");
+    // Nothing more to remove.
+    assert_eq!(remove_half_made(&root.config, "rig").unwrap(), Sweep::default());
+}
+
+#[test]
+fn a_locked_static_config_whose_creator_lives_is_kept_and_named() {
+    let root = Root::new("live");
+    let path = root.locked_static_config("rig", Leaf::Hmi);
+    // A creator at work: alive, with the service tag it made before the static config.
+    let creator = root.node();
+    let hash = service_hash("rig", Leaf::Hmi).unwrap();
+    let tag = service_tag_path(&root.config, creator.id().value(), &hash);
+    OpenOptions::new().write(true).create_new(true).mode(0o600).open(&tag).unwrap();
+
+    let sweep = remove_half_made(&root.config, "rig").unwrap();
+    assert!(sweep.removed.is_empty(), "{sweep:?}");
+    let pid = std::process::id();
+    assert_eq!(
+        sweep.kept,
+        vec![HalfMade {
+            service: "scraper/rig/hmi".into(),
+            path: path.clone(),
+            why: Kept::HeldByNode { pid: Some(pid) }
+        }]
+    );
+    assert!(path.exists());
+    let text = sweep.kept_text().unwrap();
+    assert!(text.contains("scraper/rig/hmi") && text.contains(&format!("pid {pid}")), "{text}");
+    assert!(text.contains(path.to_str().unwrap()), "{text}");
+
+    // Once the creator is gone (here: its tag; a dead node's tag does not count either), the
+    // file goes.
+    std::fs::remove_file(&tag).unwrap();
+    assert_eq!(remove_half_made(&root.config, "rig").unwrap().removed, vec![path]);
+}
+
+#[test]
+fn a_finalised_service_is_untouched_and_the_paths_are_iceoryx2s() {
+    let root = Root::new("final");
+    let node = root.node();
+    let _service =
+        node.service_builder(&samples_name("rig")).publish_subscribe::<u64>().open_or_create().unwrap();
+    let hash = service_hash("rig", Leaf::Samples).unwrap();
+    let path = static_config_path(&root.config, &hash);
+    assert!(path.exists(), "iceoryx2 keeps the static config at {}", path.display());
+    assert!(service_tag_path(&root.config, node.id().value(), &hash).exists(), "the creator's tag");
+
+    assert_eq!(remove_half_made(&root.config, "rig").unwrap(), Sweep::default());
+    assert!(path.exists());
+    node.service_builder(&samples_name("rig")).publish_subscribe::<u64>().open().expect("still opens");
+}
+
+#[test]
+fn a_file_another_cleaner_holds_is_left_to_it() {
+    let root = Root::new("busy");
+    let path = root.locked_static_config("rig", Leaf::Tick);
+    let other = File::open(&path).unwrap();
+    other.lock().unwrap();
+    let sweep = remove_half_made(&root.config, "rig").unwrap();
+    assert!(sweep.removed.is_empty());
+    assert_eq!(sweep.kept.len(), 1);
+    assert_eq!(sweep.kept[0].why, Kept::BeingCleaned);
+    assert!(path.exists());
+    drop(other);
+    assert_eq!(remove_half_made(&root.config, "rig").unwrap().removed, vec![path]);
+}
+
+#[test]
+fn only_a_locked_regular_file_of_the_instance_is_touched() {
+    let root = Root::new("other");
+    // Another instance's half-made service is not this instance's business.
+    let theirs = root.locked_static_config("another", Leaf::Samples);
+    // A file of the right name in another mode is no half-made static config.
+    let odd = root.locked_static_config("rig", Leaf::Status);
+    std::fs::set_permissions(&odd, std::os::unix::fs::PermissionsExt::from_mode(0o644)).unwrap();
+    assert_eq!(remove_half_made(&root.config, "rig").unwrap(), Sweep::default());
+    assert!(theirs.exists() && odd.exists());
+}
