@@ -592,6 +592,63 @@ fn a_node_killed_during_start_up_does_not_block_the_next() {
     }
 }
 
+/// A half-made service whose creator lives (a creator at work, or one that hangs) is never
+/// removed: the node exits 2 with one line naming the service, its file and the holder's pid;
+/// once that creator is gone, the next node removes the file and starts.
+#[test]
+fn a_half_made_service_of_a_live_creator_is_left_alone_and_named() {
+    let prefix = prefix("livecreator");
+    let _teardown = Teardown { prefix: prefix.clone(), files: true };
+    let instance = unique_instance("livecreator");
+    let config = services::config_with(Some(&prefix), None).unwrap();
+    // The state of a live creator between the exclusive create of the static config and its
+    // finalisation: its node is alive, its service tag made, the static config locked (0600).
+    let creator = NodeBuilder::new().config(&config).create::<ipc::Service>().unwrap();
+    let hash = bus::stale::service_hash(&instance, Leaf::Status).unwrap();
+    let tag = bus::stale::service_tag_path(&config, creator.id().value(), &hash);
+    let locked = bus::stale::static_config_path(&config, &hash);
+    use std::os::unix::fs::{DirBuilderExt, OpenOptionsExt};
+    let create_0600 = |p: &std::path::Path| {
+        std::fs::OpenOptions::new().write(true).create_new(true).mode(0o600).open(p).unwrap();
+    };
+    // iceoryx2's own mode for its directories.
+    std::fs::DirBuilder::new().recursive(true).mode(0o750).create(locked.parent().unwrap()).unwrap();
+    create_0600(&tag);
+    create_0600(&locked);
+
+    let mut node = NodeProc::start_with_prefix(&instance, &["--rt", "off"], Some(&prefix));
+    let t0 = Instant::now();
+    while node.running() {
+        assert!(t0.elapsed() < PATIENCE, "the node ran on a service hanging in creation");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let done = node.finish();
+    assert_eq!(done.status.code(), Some(2), "{}", done.stderr);
+    assert_eq!(done.stderr.lines().count(), 1, "{}", done.stderr);
+    eprintln!("a live creator's half-made service: {}", done.stderr.trim_end());
+    for part in [
+        format!("scraper/{instance}/status hangs in creation"),
+        locked.display().to_string(),
+        format!("pid {}", std::process::id()),
+    ] {
+        assert!(done.stderr.contains(&part), "{part:?} not in: {}", done.stderr);
+    }
+    assert!(locked.exists(), "a live creator's half-made service was removed");
+
+    // The creator dies (its node and tag go; the file stays, as a SIGKILL leaves it).
+    std::fs::remove_file(&tag).unwrap();
+    drop(creator);
+    let mut node = NodeProc::start_with_prefix(&instance, &["--rt", "off"], Some(&prefix));
+    node.wait_announced();
+    assert!(node.stderr().contains("removed 1 half-made service(s)"), "{}", node.stderr());
+    let bus = node.bus();
+    assert!(bus.status(4).unwrap().recv_timeout(PATIENCE).unwrap().is_some(), "no status");
+    drop(bus);
+    node.interrupt();
+    let done = node.finish();
+    assert!(done.status.success(), "{}", done.stderr);
+}
+
 // Payloads of a build of another wire version: other type names and layouts.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
 #[repr(C)]
