@@ -7,6 +7,7 @@
 //! recovers the conveyor after trips, and checks the e-stop and watchdog reaction times.
 
 pub(crate) mod baseline;
+mod markdown;
 mod plots;
 mod procs;
 mod report;
