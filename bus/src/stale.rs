@@ -5,7 +5,7 @@
 //! its node directory, named by the service hash), then the *static config* file
 //! `<root>/services/<prefix><hash>.service`, created exclusively with mode 0600 ("locked"),
 //! written and switched to 0400 ("finalised"), then the service's resources and its dynamic
-//! config. A creator killed between the first write of the static config and its finalisation
+//! config. A creator killed between the exclusive create of the static config and its finalisation
 //! leaves a locked file that nothing ever removes: iceoryx2's dead-node cleanup skips a service
 //! whose static config is not finalised (it only drops the dead node's tag), and every later
 //! open or create of that name fails with `HangsInCreation`. A creator killed after the
