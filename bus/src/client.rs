@@ -19,8 +19,7 @@
 //! ```
 
 use crate::error::BusError;
-use crate::node::scan_nodes;
-use crate::services::{self, Leaf, capacity};
+use crate::services::{self, Leaf, capacity, scan_nodes};
 use crate::wire::*;
 use iceoryx2::config::Config;
 use iceoryx2::port::client::Client;
@@ -292,12 +291,15 @@ pub struct HmiClient {
 }
 
 impl HmiClient {
-    /// Sends `req` (its `request_id` is assigned here) and waits up to `timeout` for the reply.
-    /// [`BusError::NoNode`] when no node serves the instance, [`BusError::Timeout`] when one does
+    /// Sends `req` (its `request_id` is assigned here, and its `expires_unix_ns` = now +
+    /// `timeout`: the node never applies it once this call has given up) and waits up to
+    /// `timeout` for the reply. [`BusError::NoNode`] when no node serves the instance, [`BusError::Timeout`] when one does
     /// but did not answer in time.
     pub fn request(&mut self, mut req: HmiRequest, timeout: Duration) -> Result<HmiReply, BusError> {
         req.request_id = self.next_id;
         self.next_id += 1;
+        let timeout_ns = u64::try_from(timeout.as_nanos()).unwrap_or(u64::MAX);
+        req.expires_unix_ns = crate::rt::realtime_ns().saturating_add(timeout_ns).max(1);
         let pending =
             self.client.send_copy(req).map_err(|e| BusError::iceoryx("cannot send the request", e))?;
         let deadline = Instant::now() + timeout;

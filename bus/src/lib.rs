@@ -1,5 +1,7 @@
 //! # bus: the iceoryx2 side of scraper-sim
 //!
+//! - [`catalog`]: the model's tables and codes re-exported for clients (the HMI needs no
+//!   `sim_core`);
 //! - [`wire`]: the `#[repr(C)]` payloads with versioned type names, and their codes;
 //! - [`convert`]: wire ↔ `sim_core` conversions with validation;
 //! - [`services`]: service names under `scraper/<instance>/`, capacities, the iceoryx2 config;
@@ -9,8 +11,11 @@
 //! - [`recorder`]: the writer thread of recordings and snapshots;
 //! - [`controller`]: the reference controller behind `scraper-ctl`, a template to copy.
 //!
-//! Dependency direction: `sim_core` ← `bus`; nothing here knows of terminals or plots.
+//! Dependency direction: `sim_core` ← `bus`; nothing here knows of terminals or plots. Inside,
+//! `wire` ← `convert` ← `services` ← `client`, and the node and the recorder on top: nothing
+//! below the node imports the node or the recorder.
 
+pub mod catalog;
 pub mod client;
 pub mod controller;
 pub mod convert;

@@ -19,7 +19,7 @@
 //!   thread encodes it, writes `PATH.tmp`, syncs and renames it to `PATH` (so a crash never
 //!   leaves half a snapshot under the name), and sends the outcome back for the loop to reply.
 
-use crate::wire::{HMI_TEXT_LEN, REASON_LEN, fixed_text};
+use crate::wire::{HMI_TEXT_LEN, REASON_LEN, fixed_text, request_path};
 use crossbeam_channel::{Receiver, Sender, TryRecvError};
 use sim_core::recording::{self, Header, Record};
 use sim_core::snapshot::Snapshot;
@@ -341,16 +341,6 @@ fn writer_loop(
         r.summary.dropped = dropped.load(Ordering::Relaxed);
         r.summary
     })
-}
-
-/// The path in a request's text, up to its first zero byte.
-pub fn request_path(text: &[u8]) -> Result<&str, &'static str> {
-    let end = text.iter().position(|b| *b == 0).unwrap_or(text.len());
-    let s = std::str::from_utf8(&text[..end]).map_err(|_| "the snapshot path is not UTF-8")?;
-    if s.trim().is_empty() {
-        return Err("the snapshot path is empty");
-    }
-    Ok(s)
 }
 
 fn write_snapshot(job: &SnapshotJob) -> Result<u64, [u8; REASON_LEN]> {

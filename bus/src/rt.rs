@@ -13,6 +13,16 @@ pub fn monotonic_ns() -> u64 {
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
 }
 
+/// CLOCK_REALTIME now, ns since the Unix epoch (0 before 1970): the clock of
+/// [`HmiRequest::expires_unix_ns`](crate::wire::HmiRequest::expires_unix_ns).
+#[inline]
+pub fn realtime_ns() -> u64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: `ts` is a valid out-pointer; CLOCK_REALTIME always exists on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_REALTIME, &mut ts) };
+    u64::try_from(ts.tv_sec).map_or(0, |s| s * 1_000_000_000 + ts.tv_nsec as u64)
+}
+
 /// Sleeps until CLOCK_MONOTONIC reaches `deadline_ns` (TIMER_ABSTIME), resuming after signals.
 #[inline]
 pub fn sleep_until(deadline_ns: u64) {

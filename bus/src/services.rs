@@ -5,6 +5,7 @@
 use crate::error::BusError;
 use crate::wire::WIRE_VERSION;
 pub use iceoryx2::config::Config;
+use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 use iceoryx2::service::attribute::{AttributeKey, AttributeValue};
 
@@ -170,6 +171,34 @@ pub fn open_failure(config: &Config, instance: &str, leaf: Leaf, other: String) 
     }
 }
 
+/// Looks for a live node serving `instance`; cleans the stale resources of dead nodes.
+/// Returns the pid of a live one, and how many dead ones were cleaned.
+pub fn scan_nodes(config: &iceoryx2::config::Config, instance: &str) -> Result<(Option<u32>, u64), BusError> {
+    let name = node_name(instance);
+    let mut alive = None;
+    let mut cleaned = 0;
+    Node::<ipc::Service>::list(config, |state| {
+        match state {
+            NodeState::Alive(view) => {
+                if let Some(d) = view.details()
+                    && d.name().as_str() == name
+                {
+                    alive = Some(d.process_id().value() as u32);
+                }
+            }
+            NodeState::Dead(view) => {
+                if view.try_remove_stale_resources().is_ok() {
+                    cleaned += 1;
+                }
+            }
+            NodeState::Inaccessible(_) | NodeState::Undefined(_) => {}
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| BusError::iceoryx("cannot list the iceoryx2 nodes", e))?;
+    Ok((alive, cleaned))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -202,6 +231,6 @@ mod tests {
             matches!(&e, BusError::VersionMismatch { theirs, ours: WIRE_VERSION, .. } if theirs == "0"),
             "{e}"
         );
-        assert!(e.to_string().contains("speaks wire version 0, this program version 1"), "{e}");
+        assert!(e.to_string().contains("speaks wire version 0, this program version 2"), "{e}");
     }
 }

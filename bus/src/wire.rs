@@ -1,20 +1,39 @@
-//! The wire types of the bus (DESIGN.md "Bus contract"): fixed-size `#[repr(C)]` payloads with
-//! versioned type names. iceoryx2 checks only a payload's name, size and alignment when a service
+//! The wire types of the bus (docs/architecture.md "Bus contract"): fixed-size `#[repr(C)]`
+//! payloads with versioned type names. iceoryx2 checks only a payload's name, size and alignment when a service
 //! is opened, so every padding byte is an explicit field and `layout_tests` pins each offset.
 //!
 //! Codes on the wire are small integers; the `*_CODE` constants and the `code` helpers of
-//! `sim_core` (`RunState::code`, `TripKind::code`, `Refusal::code`) define them.
+//! `sim_core` (`RunState::code`, `TripKind::code`, `Refusal::code`) define them. Measured
+//! quantities carry the unit-suffixed names of the batch CSV columns (`v_n_m_s`, `m_gn_nm`, …).
+//! The protocol's limits are in [`limits`] (re-exported here).
+//!
+//! Version 2 renamed the measured fields to the CSV names, fixed [`FAULT_SLOTS`] at 16, added
+//! the spring forces to [`Truth`] and an expiry to every [`HmiRequest`].
+//!
+//! ## Request expiry
+//!
+//! [`HmiRequest::expires_unix_ns`] is CLOCK_REALTIME (ns since the Unix epoch), not
+//! CLOCK_MONOTONIC: a monotonic clock means nothing on another host, while the bus is meant to
+//! be bridged to other hosts, whose realtime clocks are kept in step (NTP/PTP). The client sets
+//! it from its own reply timeout; the node refuses a request whose expiry has passed
+//! ([`REASON_EXPIRED`]) and never applies it, so a request the client gave up on (for example
+//! while the node was frozen) cannot take effect later. 0 (no expiry) is refused as invalid.
 
 use iceoryx2::prelude::ZeroCopySend;
 
+pub mod limits;
+pub use limits::*;
+
 /// The version of this module's layouts; every service carries it as its `wire-version` attribute.
-pub const WIRE_VERSION: u32 = 1;
+pub const WIRE_VERSION: u32 = 2;
 /// Drives of the conveyor (two main drives at the head, one auxiliary at the tail).
 pub const DRIVES: usize = sim_core::plant::DRIVES;
 /// Measured channels, in the order M_gn, M_gp, v_n, I0, I1, I2.
 pub const CHANNELS: usize = sim_core::transducers::CHANNELS;
-/// Slots in the fault-label table (one per fault kind, indexed by `FaultKind::index`).
-pub const FAULT_SLOTS: usize = sim_core::fault::FAULT_KINDS;
+/// Slots in the fault-label table, indexed by `FaultKind::index`; a fixed 16 so that new fault
+/// kinds do not change the layout. Slots past the catalogue stay empty (`kind` 0).
+pub const FAULT_SLOTS: usize = 16;
+const _: () = assert!(sim_core::fault::FAULT_KINDS <= FAULT_SLOTS);
 
 /// `ControlCommand::for_tick` value meaning "latch at the next tick boundary".
 pub const FOR_NEXT_TICK: u64 = u64::MAX;
@@ -34,35 +53,35 @@ pub const MAX: usize = 3;
 /// `t_s` column of the batch CSV files).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("scraper.Sample.v1")]
+#[type_name("scraper.Sample.v2")]
 pub struct Sample {
     pub tick: u64,
     pub sim_time_ns: u64,
     /// CLOCK_MONOTONIC at publication (ns), comparable across processes on this machine.
     pub wall_time_ns: u64,
     /// Head sprocket torque (both main drives), N·m.
-    pub m_gn: f64,
+    pub m_gn_nm: f64,
     /// Tail sprocket torque, N·m.
-    pub m_gp: f64,
+    pub m_gp_nm: f64,
     /// Chain speed at the head sprocket, m/s.
-    pub v_n: f64,
+    pub v_n_m_s: f64,
     /// One-cycle RMS current of drives 0, 1, 2, A.
-    pub i0: f64,
-    pub i1: f64,
-    pub i2: f64,
+    pub i0_a: f64,
+    pub i1_a: f64,
+    pub i2_a: f64,
 }
 
 impl Sample {
     /// The six channels in channel order.
     pub fn channels(&self) -> [f64; CHANNELS] {
-        [self.m_gn, self.m_gp, self.v_n, self.i0, self.i1, self.i2]
+        [self.m_gn_nm, self.m_gp_nm, self.v_n_m_s, self.i0_a, self.i1_a, self.i2_a]
     }
 }
 
 /// One fault in force, as a label for fault detection and isolation.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("scraper.FaultLabel.v1")]
+#[type_name("scraper.FaultLabel.v2")]
 pub struct FaultLabel {
     /// 0 = empty slot, else `FaultKind::index() + 1` (1 = U1 … 6 = U6, 7 = PS, 8 = PL).
     pub kind: u8,
@@ -86,30 +105,34 @@ pub struct FaultLabel {
 /// The noise-free channels and the fault labels (node → FDI scorers, tests).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("scraper.Truth.v1")]
+#[type_name("scraper.Truth.v2")]
 pub struct Truth {
     pub tick: u64,
     pub sim_time_ns: u64,
-    pub m_gn: f64,
-    pub m_gp: f64,
-    pub v_n: f64,
-    pub i0: f64,
-    pub i1: f64,
-    pub i2: f64,
+    /// The noise-free channels, units as in [`Sample`].
+    pub m_gn_nm: f64,
+    pub m_gp_nm: f64,
+    pub v_n_m_s: f64,
+    pub i0_a: f64,
+    pub i1_a: f64,
+    pub i2_a: f64,
     /// Loading coefficient k_z.
     pub k_z: f64,
+    /// Largest and smallest chain spring force over the loop, N.
+    pub f_max_n: f64,
+    pub f_min_n: f64,
     /// Kinds active at this sample's time (bit = `FaultKind::index`).
     pub fault_mask: u32,
     /// Slots in use in `faults`.
     pub fault_count: u32,
-    /// Indexed by `FaultKind::index`.
+    /// Indexed by `FaultKind::index`; slots past the catalogue stay empty.
     pub faults: [FaultLabel; FAULT_SLOTS],
 }
 
 /// One drive's switchgear in [`Status`].
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("scraper.DriveStatus.v1")]
+#[type_name("scraper.DriveStatus.v2")]
 pub struct DriveStatus {
     /// 1 when the control voltage U_s is on.
     pub control_voltage: u8,
@@ -131,7 +154,7 @@ pub struct DriveStatus {
 /// 100 ms by the node's helper thread; counters are exact at the tick of the status.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("scraper.LoopHealth.v1")]
+#[type_name("scraper.LoopHealth.v2")]
 pub struct LoopHealth {
     /// Wake-up lateness after the absolute deadline, ns: [p50, p99, p99.9, max].
     pub lateness_ns: [u64; 4],
@@ -162,7 +185,7 @@ pub struct LoopHealth {
 /// Run state, control authority, switchgear and loop health (node → all).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("scraper.Status.v1")]
+#[type_name("scraper.Status.v2")]
 pub struct Status {
     /// The tick this status follows (as in [`Sample::tick`]).
     pub tick: u64,
@@ -204,7 +227,7 @@ pub struct Status {
 /// What the node latched or saw, with its tick of effect (node → recorders, HMI).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("scraper.Event.v1")]
+#[type_name("scraper.Event.v2")]
 pub struct Event {
     /// Tick of effect.
     pub tick: u64,
@@ -227,7 +250,7 @@ pub struct Event {
 /// A remote controller's command (controller → node).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("scraper.ControlCommand.v1")]
+#[type_name("scraper.ControlCommand.v2")]
 pub struct ControlCommand {
     /// The tick it is for: latched before that tick is stepped. [`FOR_NEXT_TICK`] = at the next
     /// boundary. A past tick or one too far ahead is rejected.
@@ -244,18 +267,16 @@ pub struct ControlCommand {
     pub _pad2: u32,
 }
 
-/// Length of the text argument of an [`HmiRequest`].
-pub const HMI_TEXT_LEN: usize = 256;
-/// Length of the reason text of an [`HmiReply`].
-pub const REASON_LEN: usize = 96;
-
 /// An operator request (HMI → node); see the `HMI_*` kind codes for the arguments.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("scraper.HmiRequest.v1")]
+#[type_name("scraper.HmiRequest.v2")]
 pub struct HmiRequest {
     /// Chosen by the client; echoed in the reply.
     pub request_id: u64,
+    /// CLOCK_REALTIME (ns since the Unix epoch) after which the node must not apply the request
+    /// (see the module docs); 0 is invalid.
+    pub expires_unix_ns: u64,
     /// One of the `HMI_*` codes.
     pub kind: u32,
     /// Kind-specific flags (see the `HMI_*` docs).
@@ -270,6 +291,7 @@ impl Default for HmiRequest {
     fn default() -> Self {
         Self {
             request_id: 0,
+            expires_unix_ns: 0,
             kind: 0,
             flags: 0,
             f64_args: [0.0; 4],
@@ -282,7 +304,7 @@ impl Default for HmiRequest {
 /// The node's answer to one [`HmiRequest`].
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("scraper.HmiReply.v1")]
+#[type_name("scraper.HmiReply.v2")]
 pub struct HmiReply {
     pub request_id: u64,
     /// Tick of effect when accepted; the tick it was judged at when rejected.
@@ -343,7 +365,7 @@ pub const HMI_SET_LOAD: u32 = 5;
 /// flag [`HMI_FLAG_DEFAULT_MAGNITUDE`]), `u64_args[1]` onset delay after the tick of effect (ns;
 /// absolute sim time with flag [`HMI_FLAG_ABSOLUTE_ONSET`]),
 /// `u64_args[2]` duration (ns, 0 = until cleared), `u64_args[3]` ramp (ns, 0 = abrupt),
-/// flags bits 8–10 drive mask of a phase fault (0 = every drive).
+/// flags bits 8–10 ([`HMI_DRIVE_MASK_SHIFT`]) drive mask of a phase fault (0 = every drive).
 pub const HMI_INJECT_FAULT: u32 = 6;
 /// Clear a fault: `u64_args[0]` kind code, 0 = all.
 pub const HMI_CLEAR_FAULT: u32 = 7;
@@ -375,6 +397,8 @@ pub const HMI_PLAY_SCENARIO: u32 = 13;
 pub const HMI_FLAG_DEFAULT_MAGNITUDE: u32 = 1;
 /// [`HMI_INJECT_FAULT`]: `u64_args[1]` is the onset as absolute sim time (ns), not a delay.
 pub const HMI_FLAG_ABSOLUTE_ONSET: u32 = 2;
+/// [`HMI_INJECT_FAULT`]: the drive mask sits in `flags` from this bit on (bit 8 + d = drive d).
+pub const HMI_DRIVE_MASK_SHIFT: u32 = 8;
 
 // Reason codes of the bus (the model's refusals use `Refusal::code`, 1–11).
 /// A value out of range, non-finite or unknown.
@@ -398,6 +422,8 @@ pub const REASON_BUSY: u32 = 106;
 pub const REASON_IO: u32 = 107;
 /// The request contradicts the node's modes (remote control with `afap`).
 pub const REASON_CONFLICT: u32 = 108;
+/// An [`HmiRequest`] that arrived after its `expires_unix_ns` (the client had given up on it).
+pub const REASON_EXPIRED: u32 = 110;
 
 // Event kinds. The first eleven are the model's commands.
 pub const EVENT_START: u16 = 1;

@@ -3,12 +3,9 @@
 use crate::cli::{Cli, Cmd, ControlArg, FaultCmd, InjectArgs, ScenarioCmd, SnapshotCmd, TimeCmd};
 use crate::output::{self, Rejected};
 use anyhow::{Context, Result, anyhow, bail};
+use bus::catalog::{CATALOGUE, ControlMode, FaultKind, SCENARIOS, Scenario, parse_duration_ns};
 use bus::client::Bus;
 use bus::wire::*;
-use sim_core::fault::{CATALOGUE, FaultKind};
-use sim_core::grammar::parse_duration_ns;
-use sim_core::scenario::SCENARIOS;
-use sim_core::{ControlMode, Scenario};
 use std::time::Duration;
 
 /// The `--timeout` as a duration.
@@ -48,18 +45,10 @@ pub fn run(cli: &Cli) -> Result<()> {
                 std::path::absolute(file).with_context(|| format!("snapshot path {}", file.display()))?;
             let text =
                 path.to_str().ok_or_else(|| anyhow!("snapshot path {} is not UTF-8", path.display()))?;
-            if text.len() >= HMI_TEXT_LEN {
-                bail!("snapshot path {} is longer than {} bytes", path.display(), HMI_TEXT_LEN - 1);
-            }
+            let req = HmiRequest::try_snapshot(text).map_err(|e| anyhow!("snapshot path {text}: {e}"))?;
             // Writing takes longer than a command: allow at least 10 s.
             let detail = format!("written to {}", path.display());
-            send(
-                cli,
-                "snapshot save",
-                HmiRequest::snapshot(text),
-                timeout.max(Duration::from_secs(10)),
-                Some(&detail),
-            )
+            send(cli, "snapshot save", req, timeout.max(Duration::from_secs(10)), Some(&detail))
         }
         cmd => {
             let (name, req, detail) = request_for(cmd)?;
@@ -84,8 +73,8 @@ fn request_for(cmd: &Cmd) -> Result<(String, HmiRequest, Option<String>)> {
             )
         }
         Cmd::Load { target, ramp } => {
-            if !target.is_finite() || !(0.0..=2.0).contains(target) {
-                bail!("load {target}: k_z must be finite and 0 ≤ k_z ≤ 2");
+            if !target.is_finite() || !(0.0..=MAX_LOAD).contains(target) {
+                bail!("load {target}: k_z must be finite and 0 ≤ k_z ≤ {MAX_LOAD}");
             }
             let ramp_ns = duration("--ramp", ramp)?;
             (format!("load {target}"), HmiRequest::set_load(*target, ramp_ns), None)
@@ -98,10 +87,8 @@ fn request_for(cmd: &Cmd) -> Result<(String, HmiRequest, Option<String>)> {
         Cmd::Time { mode } => time(mode)?,
         Cmd::Scenario { action: ScenarioCmd::Run { scenario } } => {
             let s: Scenario = scenario.parse().map_err(anyhow::Error::msg)?;
-            let index = SCENARIOS.iter().position(|x| x.id == s.id).expect("from the table") as u64 + 1;
-            let mut r = HmiRequest { kind: HMI_PLAY_SCENARIO, ..Default::default() };
-            r.u64_args[0] = index;
-            (format!("scenario run {}", s.id), r, Some(s.name.to_string()))
+            let index = SCENARIOS.iter().position(|x| x.id == s.id).expect("from the table");
+            (format!("scenario run {}", s.id), HmiRequest::play_scenario(index), Some(s.name.to_string()))
         }
         Cmd::Status
         | Cmd::Watch(_)
@@ -149,49 +136,29 @@ fn inject(a: &InjectArgs) -> Result<(String, HmiRequest, Option<String>)> {
                 .trim()
                 .parse()
                 .ok()
-                .filter(|d| *d < 3)
+                .filter(|d| (*d as usize) < DRIVES)
                 .ok_or_else(|| anyhow!("--drives {drives}: drives are 0, 1 (main) and 2 (auxiliary)"))?;
             mask |= 1 << d;
         }
-        r.flags |= mask << 8;
+        r.flags |= mask << HMI_DRIVE_MASK_SHIFT;
     }
     Ok((format!("fault inject {}", info.id), r, Some(info.name.to_string())))
 }
 
 fn time(mode: &TimeCmd) -> Result<(String, HmiRequest, Option<String>)> {
-    let mut r = HmiRequest { kind: HMI_SET_TIME_MODE, ..Default::default() };
-    let name = match mode {
+    Ok(match mode {
         TimeCmd::Realtime { speed } => {
-            if !speed.is_finite() || *speed <= 0.0 || *speed > 1000.0 {
-                bail!("--speed {speed}: allowed 0 < k ≤ 1000");
+            if !speed.is_finite() || *speed <= 0.0 || *speed > MAX_SPEED {
+                bail!("--speed {speed}: allowed 0 < k ≤ {MAX_SPEED}");
             }
-            r.u64_args[0] = TIME_REALTIME.into();
-            r.f64_args[0] = *speed;
-            format!("time realtime ×{speed}")
+            (format!("time realtime ×{speed}"), HmiRequest::set_time_mode(TIME_REALTIME, *speed), None)
         }
-        TimeCmd::Afap => {
-            r.u64_args[0] = TIME_AFAP.into();
-            "time afap".into()
-        }
-        TimeCmd::Lockstep => {
-            r.u64_args[0] = TIME_LOCKSTEP.into();
-            "time lockstep".into()
-        }
-        TimeCmd::Pause => {
-            r.u64_args[0] = TIME_PAUSED.into();
-            "time pause".into()
-        }
-        TimeCmd::Resume => {
-            r.u64_args[0] = TIME_RESUME.into();
-            "time resume".into()
-        }
-        TimeCmd::Step { ticks } => {
-            r.kind = HMI_STEP;
-            r.u64_args[0] = *ticks;
-            format!("time step {ticks}")
-        }
-    };
-    Ok((name, r, None))
+        TimeCmd::Afap => ("time afap".into(), HmiRequest::set_time_mode(TIME_AFAP, 0.0), None),
+        TimeCmd::Lockstep => ("time lockstep".into(), HmiRequest::set_time_mode(TIME_LOCKSTEP, 0.0), None),
+        TimeCmd::Pause => ("time pause".into(), HmiRequest::set_time_mode(TIME_PAUSED, 0.0), None),
+        TimeCmd::Resume => ("time resume".into(), HmiRequest::set_time_mode(TIME_RESUME, 0.0), None),
+        TimeCmd::Step { ticks } => (format!("time step {ticks}"), HmiRequest::step(*ticks), None),
+    })
 }
 
 /// Sends a request and reports the verdict: Ok when accepted, [`Rejected`] when not.

@@ -7,58 +7,16 @@
 
 use crate::cli::Cli;
 use anyhow::{Context, Result, anyhow, bail};
+use bus::catalog::Command;
+use bus::catalog::recording::{self, Header, Record};
+use bus::catalog::snapshot::Snapshot;
 use bus::client::Bus;
-use bus::convert::fault_kind;
+use bus::convert::{WireError, event_command};
 use bus::wire::*;
-use sim_core::params::StartOrder;
-use sim_core::recording::{self, Header, Record};
-use sim_core::snapshot::Snapshot;
-use sim_core::{Command, ControlFrame, ControlMode, DriveRequest, FaultSpec};
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::Path;
 use std::time::{Duration, Instant};
-
-/// An event turned back into the model command it stands for; `None` for node-only events.
-/// Faults are completed from the truth labels later.
-fn command_of(e: &Event) -> Result<Option<Command>> {
-    Ok(Some(match e.kind {
-        EVENT_START => Command::Start {
-            order: match e.arg0 {
-                1 => Some(StartOrder::AuxiliaryFirst),
-                2 => Some(StartOrder::AllAtOnce),
-                _ => None,
-            },
-        },
-        EVENT_STOP => Command::Stop,
-        EVENT_ESTOP => Command::EStop,
-        EVENT_RESET => Command::Reset,
-        EVENT_SET_LOAD => Command::SetLoad { target: e.value, ramp_ns: e.arg0 },
-        EVENT_INJECT_FAULT => {
-            let kind = fault_kind(e.arg0)?.ok_or_else(|| anyhow!("fault event without a kind"))?;
-            let mut f = FaultSpec::new(kind, e.arg1);
-            f.magnitude = e.value;
-            Command::InjectFault(f)
-        }
-        EVENT_CLEAR_FAULT => Command::ClearFault(fault_kind(e.arg0)?),
-        EVENT_SET_CONTROL_MODE => {
-            Command::SetControlMode(if e.arg0 == 1 { ControlMode::Remote } else { ControlMode::Local })
-        }
-        EVENT_CONTROL => {
-            let mut frame = ControlFrame { operator_request: e.value as u32, ..Default::default() };
-            for (d, r) in frame.drives.iter_mut().enumerate() {
-                *r = DriveRequest {
-                    control_voltage_on: e.arg0 & (1 << d) != 0,
-                    contactor_closed: e.arg0 & (1 << (DRIVES + d)) != 0,
-                };
-            }
-            Command::Control(frame)
-        }
-        EVENT_WATCHDOG_EXPIRED => Command::WatchdogExpired,
-        EVENT_CONTROLLER_ALIVE => Command::ControllerAlive,
-        _ => return Ok(None),
-    }))
-}
 
 pub fn run(cli: &Cli, file: &Path, duration: Duration, timeout: Duration) -> Result<()> {
     let bus = Bus::open(&cli.instance)?;
@@ -68,8 +26,9 @@ pub fn run(cli: &Cli, file: &Path, duration: Duration, timeout: Duration) -> Res
     let truth = bus.truth(8192)?;
     let snap_path = std::path::absolute(file)?.with_extension("snapshot-tmp");
     let text = snap_path.to_str().ok_or_else(|| anyhow!("path {} is not UTF-8", snap_path.display()))?;
+    let req = HmiRequest::try_snapshot(text).map_err(|e| anyhow!("snapshot path {text}: {e}"))?;
     let mut hmi = bus.hmi()?;
-    let reply = hmi.request(HmiRequest::snapshot(text), timeout.max(Duration::from_secs(10)))?;
+    let reply = hmi.request(req, timeout.max(Duration::from_secs(10)))?;
     if reply.accepted != 1 {
         bail!("record refused: the node could not write its starting snapshot: {}", reply.reason_text());
     }
@@ -121,10 +80,12 @@ pub fn run(cli: &Cli, file: &Path, duration: Duration, timeout: Duration) -> Res
             if e.tick < start {
                 continue;
             }
-            match command_of(e)? {
-                Some(c @ Command::InjectFault(_)) => pending_faults.push((e.tick, c)),
-                Some(c) => inputs.entry(e.tick).or_default().push(c),
-                None => {}
+            // Faults are completed from the truth labels below.
+            match event_command(e) {
+                Ok(c @ Command::InjectFault(_)) => pending_faults.push((e.tick, c)),
+                Ok(c) => inputs.entry(e.tick).or_default().push(c),
+                Err(WireError::NotACommand { .. }) => {}
+                Err(err) => bail!("event {} (tick {}): {err}", e.seq, e.tick),
             }
         }
         for t in &tbuf {

@@ -2,10 +2,10 @@
 
 use crate::cli::Cli;
 use anyhow::{Result, anyhow};
+use bus::catalog::CATALOGUE;
+use bus::catalog::{RunState, TripKind};
 use bus::client::Bus;
 use bus::wire::*;
-use sim_core::fault::CATALOGUE;
-use sim_core::switchgear::{RunState, TripKind};
 use std::time::Duration;
 
 pub fn run_state_name(code: u8) -> &'static str {
@@ -66,8 +66,8 @@ pub fn status_json(instance: &str, s: &Status, sample: Option<&Sample>) -> serde
         "active_faults": fault_ids(s.fault_mask), "operator_command": operator_command_name(s.operator_command),
         "controller_request": s.controller_request, "controller_alive": s.controller_alive == 1,
         "rejected_commands": s.rejected_commands,
-        "signals": sample.map(|x| serde_json::json!({"v_n_m_s": x.v_n, "m_gn_nm": x.m_gn, "m_gp_nm": x.m_gp,
-            "i0_a": x.i0, "i1_a": x.i1, "i2_a": x.i2})),
+        "signals": sample.map(|x| serde_json::json!({"v_n_m_s": x.v_n_m_s, "m_gn_nm": x.m_gn_nm, "m_gp_nm": x.m_gp_nm,
+            "i0_a": x.i0_a, "i1_a": x.i1_a, "i2_a": x.i2_a})),
         "loop_health": {"lateness_ns": pct(&h.lateness_ns), "compute_ns": pct(&h.compute_ns), "cycle_ns": pct(&h.cycle_ns),
             "ticks": h.ticks, "misses": h.misses, "longest_miss_run": h.longest_miss_run, "overruns": h.overruns,
             "fifo": h.fifo_granted == 1, "mlock": h.mlock_granted == 1, "affinity": h.affinity_granted == 1},
@@ -138,7 +138,7 @@ pub fn run(cli: &Cli, timeout: Duration) -> Result<()> {
     if let Some(x) = sample {
         println!(
             "v_n {:.4} m/s  M_gn {:.0} N·m  M_gp {:.0} N·m  I {:.1} / {:.1} / {:.1} A",
-            x.v_n, x.m_gn, x.m_gp, x.i0, x.i1, x.i2
+            x.v_n_m_s, x.m_gn_nm, x.m_gp_nm, x.i0_a, x.i1_a, x.i2_a
         );
     }
     let h = &s.health;

@@ -2,8 +2,8 @@
 
 use crate::cli::{Cli, WatchArgs};
 use anyhow::{Result, bail};
+use bus::catalog::CHANNEL_NAMES;
 use bus::client::Bus;
-use sim_core::transducers::CHANNEL_NAMES;
 use std::io::Write;
 use std::time::Duration;
 

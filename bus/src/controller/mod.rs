@@ -303,7 +303,7 @@ impl Controller {
         self.counters.last_tick = Some(s.tick);
         self.next_tick = Some(s.tick + 1);
         let (tick, sim_time_ns) = (s.tick, s.sim_time_ns);
-        self.logic.on_sample(s.sim_time_ns, [s.i0, s.i1, s.i2], &mut |action| {
+        self.logic.on_sample(s.sim_time_ns, [s.i0_a, s.i1_a, s.i2_a], &mut |action| {
             on(Note::Action { tick, sim_time_ns, action });
         });
     }

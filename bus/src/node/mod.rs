@@ -82,7 +82,6 @@ use crate::health::{self, HealthStats};
 use crate::recorder::{self, RecordOptions, RecordingSummary};
 use crate::rt::{self, RtGrant, RtRequest};
 use crate::services::{self, node_name};
-use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 use sim_core::command::ControlMode;
 use sim_core::recording::Header;
@@ -118,8 +117,8 @@ impl TimeMode {
     }
 }
 
-/// Highest `realtime` speed factor.
-pub const MAX_SPEED: f64 = 1000.0;
+pub use crate::services::scan_nodes;
+pub use crate::wire::MAX_SPEED;
 
 /// Everything `scraper-sim run` decides before the loop starts.
 #[derive(Debug, Clone)]
@@ -262,34 +261,6 @@ pub struct Ready {
     pub rt: RtGrant,
     pub dead_nodes_cleaned: u64,
     pub tick_ns: u64,
-}
-
-/// Looks for a live node serving `instance`; cleans the stale resources of dead nodes.
-/// Returns the pid of a live one, and how many dead ones were cleaned.
-pub fn scan_nodes(config: &iceoryx2::config::Config, instance: &str) -> Result<(Option<u32>, u64), BusError> {
-    let name = node_name(instance);
-    let mut alive = None;
-    let mut cleaned = 0;
-    Node::<ipc::Service>::list(config, |state| {
-        match state {
-            NodeState::Alive(view) => {
-                if let Some(d) = view.details()
-                    && d.name().as_str() == name
-                {
-                    alive = Some(d.process_id().value() as u32);
-                }
-            }
-            NodeState::Dead(view) => {
-                if view.try_remove_stale_resources().is_ok() {
-                    cleaned += 1;
-                }
-            }
-            NodeState::Inaccessible(_) | NodeState::Undefined(_) => {}
-        }
-        CallbackProgression::Continue
-    })
-    .map_err(|e| BusError::iceoryx("cannot list the iceoryx2 nodes", e))?;
-    Ok((alive, cleaned))
 }
 
 /// Runs the node until the duration is stepped or SIGINT/SIGTERM. `on_ready` runs once the

@@ -491,6 +491,11 @@ impl<'a> Loop<'a> {
         //    takes; the scenario an operator plays.
         let mut deferred = std::mem::take(&mut self.deferred);
         for (req, c) in deferred.drain(..) {
+            // Held while idle: its client may have given up since.
+            if let Err(e) = convert::check_expiry(req.payload(), rt::realtime_ns()) {
+                reply_refused(&req, k, e.code(), &e);
+                continue;
+            }
             match self.push(c, SOURCE_HMI, 0) {
                 Some(i) => self.replies.push((req, i)),
                 None => reply_refused(&req, k, REASON_TOO_MANY, &"too many commands in one tick"),
@@ -779,7 +784,7 @@ impl<'a> Loop<'a> {
                 Ok(None) | Err(_) => break,
             };
             self.hmi_requests += 1;
-            match convert::hmi_action(req.payload(), now_ns) {
+            match convert::received_action(req.payload(), now_ns, rt::realtime_ns()) {
                 Ok(HmiAction::Command(c)) if self.conflicts(&c) => {
                     reply_refused(&req, k, REASON_CONFLICT, &CONFLICT);
                 }
@@ -804,7 +809,7 @@ impl<'a> Loop<'a> {
                 Ok(None) | Err(_) => break,
             };
             self.hmi_requests += 1;
-            match convert::hmi_action(req.payload(), self.sim.now_ns()) {
+            match convert::received_action(req.payload(), self.sim.now_ns(), rt::realtime_ns()) {
                 Ok(HmiAction::Command(c)) if self.conflicts(&c) => {
                     reply_refused(&req, k, REASON_CONFLICT, &CONFLICT);
                 }

@@ -46,7 +46,7 @@ macro_rules! layout {
             end = f.offset + f.size;
         }
         assert_eq!(end, l.size, "implicit padding at the end of {}", l.name);
-        assert!(l.type_name.starts_with("scraper.") && l.type_name.ends_with(".v1"), "{}", l.type_name);
+        assert!(l.type_name.starts_with("scraper.") && l.type_name.ends_with(".v2"), "{}", l.type_name);
         l
     }};
 }
@@ -54,7 +54,8 @@ macro_rules! layout {
 fn sample() -> TypeLayout {
     layout!(Sample, 72, 8, {
         tick: "u64" @ 0, sim_time_ns: "u64" @ 8, wall_time_ns: "u64" @ 16,
-        m_gn: "f64" @ 24, m_gp: "f64" @ 32, v_n: "f64" @ 40, i0: "f64" @ 48, i1: "f64" @ 56, i2: "f64" @ 64,
+        m_gn_nm: "f64" @ 24, m_gp_nm: "f64" @ 32, v_n_m_s: "f64" @ 40,
+        i0_a: "f64" @ 48, i1_a: "f64" @ 56, i2_a: "f64" @ 64,
     })
 }
 
@@ -67,10 +68,12 @@ fn fault_label() -> TypeLayout {
 }
 
 fn truth() -> TypeLayout {
-    layout!(Truth, 528, 8, {
+    layout!(Truth, 992, 8, {
         tick: "u64" @ 0, sim_time_ns: "u64" @ 8,
-        m_gn: "f64" @ 16, m_gp: "f64" @ 24, v_n: "f64" @ 32, i0: "f64" @ 40, i1: "f64" @ 48, i2: "f64" @ 56,
-        k_z: "f64" @ 64, fault_mask: "u32" @ 72, fault_count: "u32" @ 76, faults: "FaultLabel[8]" @ 80,
+        m_gn_nm: "f64" @ 16, m_gp_nm: "f64" @ 24, v_n_m_s: "f64" @ 32,
+        i0_a: "f64" @ 40, i1_a: "f64" @ 48, i2_a: "f64" @ 56,
+        k_z: "f64" @ 64, f_max_n: "f64" @ 72, f_min_n: "f64" @ 80,
+        fault_mask: "u32" @ 88, fault_count: "u32" @ 92, faults: "FaultLabel[16]" @ 96,
     })
 }
 
@@ -118,9 +121,9 @@ fn control_command() -> TypeLayout {
 }
 
 fn hmi_request() -> TypeLayout {
-    layout!(HmiRequest, 336, 8, {
-        request_id: "u64" @ 0, kind: "u32" @ 8, flags: "u32" @ 12, f64_args: "f64[4]" @ 16,
-        u64_args: "u64[4]" @ 48, text: "u8[256]" @ 80,
+    layout!(HmiRequest, 344, 8, {
+        request_id: "u64" @ 0, expires_unix_ns: "u64" @ 8, kind: "u32" @ 16, flags: "u32" @ 20,
+        f64_args: "f64[4]" @ 24, u64_args: "u64[4]" @ 56, text: "u8[256]" @ 88,
     })
 }
 
@@ -171,6 +174,11 @@ fn constants() -> Vec<(&'static str, u64)> {
         ("WIRE_VERSION", u64::from(WIRE_VERSION)),
         ("FOR_NEXT_TICK", FOR_NEXT_TICK),
         ("NO_END", NO_END),
+        ("FAULT_SLOTS", FAULT_SLOTS as u64),
+        ("HMI_TEXT_LEN", HMI_TEXT_LEN as u64),
+        ("MAX_SNAPSHOT_PATH_LEN", MAX_SNAPSHOT_PATH_LEN as u64),
+        ("MAX_FAULT_TIME_NS", MAX_FAULT_TIME_NS),
+        ("MAX_STEP_TICKS", MAX_STEP_TICKS),
         ("CONTROL_LOCAL", CONTROL_LOCAL.into()),
         ("CONTROL_REMOTE", CONTROL_REMOTE.into()),
         ("TIME_REALTIME", TIME_REALTIME.into()),
@@ -193,6 +201,7 @@ fn constants() -> Vec<(&'static str, u64)> {
         ("HMI_PLAY_SCENARIO", HMI_PLAY_SCENARIO.into()),
         ("HMI_FLAG_DEFAULT_MAGNITUDE", HMI_FLAG_DEFAULT_MAGNITUDE.into()),
         ("HMI_FLAG_ABSOLUTE_ONSET", HMI_FLAG_ABSOLUTE_ONSET.into()),
+        ("HMI_DRIVE_MASK_SHIFT", HMI_DRIVE_MASK_SHIFT.into()),
         ("REASON_INVALID", REASON_INVALID.into()),
         ("REASON_NOT_SUPPORTED", REASON_NOT_SUPPORTED.into()),
         ("REASON_PAST_TICK", REASON_PAST_TICK.into()),
@@ -203,6 +212,7 @@ fn constants() -> Vec<(&'static str, u64)> {
         ("REASON_IO", REASON_IO.into()),
         ("REASON_CONFLICT", REASON_CONFLICT.into()),
         ("REASON_STALE_HEARTBEAT", REASON_STALE_HEARTBEAT.into()),
+        ("REASON_EXPIRED", REASON_EXPIRED.into()),
         ("EVENT_START", EVENT_START.into()),
         ("EVENT_STOP", EVENT_STOP.into()),
         ("EVENT_ESTOP", EVENT_ESTOP.into()),
@@ -281,5 +291,5 @@ fn writes_wire_layout_json() {
     std::fs::create_dir_all(&target).unwrap();
     let path = target.join("wire-layout.json");
     std::fs::write(&path, &json).unwrap_or_else(|e| panic!("cannot write {}: {e}", path.display()));
-    assert!(json.contains("\"scraper.Sample.v1\""));
+    assert!(json.contains("\"scraper.Sample.v2\""));
 }

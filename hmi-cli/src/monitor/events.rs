@@ -2,9 +2,9 @@
 //! screen (menu open or not, node connected or not).
 
 use super::state::FaultMenu;
+use bus::catalog::FaultKind;
 use bus::wire::HmiRequest;
 use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
-use sim_core::fault::FaultKind;
 
 /// What a key asks for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -4,6 +4,7 @@
 use super::link::RETRY;
 use super::state::{Connection, Dashboard, FaultMenu, Trace, Traces};
 use crate::status::{control_mode_name, fault_ids, run_state_name, time_mode_name, trip_name};
+use bus::catalog::CATALOGUE;
 use bus::wire::{DriveStatus, LoopHealth, MAX, P50, P99, Sample, Status, TIME_REALTIME};
 use ratatui::Frame;
 use ratatui::layout::{Constraint, Flex, Layout, Rect};
@@ -14,7 +15,6 @@ use ratatui::widgets::{
     Axis, Block, BorderType, Chart, Clear, Dataset, GraphType, LegendPosition, List, ListItem, ListState,
     Paragraph,
 };
-use sim_core::fault::CATALOGUE;
 
 const OK: Color = Color::Green;
 const BAD: Color = Color::Red;
@@ -121,11 +121,11 @@ fn dashboard(frame: &mut Frame, area: Rect, d: &Dashboard, s: &Status) {
     let [speed, torques, currents] = Layout::vertical([Ratio(1, 3); 3]).areas(charts);
     let t = &d.traces;
     let latest = d.sample.unwrap_or_default();
-    chart(frame, speed, &format!(" v_n {:.4} m/s ", latest.v_n), &[("v_n", &t.v_n, Color::Cyan)], 0.1, t);
+    chart(frame, speed, &format!(" v_n {:.4} m/s ", latest.v_n_m_s), &[("v_n", &t.v_n, Color::Cyan)], 0.1, t);
     chart(
         frame,
         torques,
-        &format!(" M_gn {:.0} · M_gp {:.0} N·m ", latest.m_gn, latest.m_gp),
+        &format!(" M_gn {:.0} · M_gp {:.0} N·m ", latest.m_gn_nm, latest.m_gp_nm),
         &[("M_gn", &t.m_gn, Color::Yellow), ("M_gp", &t.m_gp, Color::Magenta)],
         100.0,
         t,
@@ -133,7 +133,7 @@ fn dashboard(frame: &mut Frame, area: Rect, d: &Dashboard, s: &Status) {
     chart(
         frame,
         currents,
-        &format!(" I0 {:.1} · I1 {:.1} · I2 {:.1} A ", latest.i0, latest.i1, latest.i2),
+        &format!(" I0 {:.1} · I1 {:.1} · I2 {:.1} A ", latest.i0_a, latest.i1_a, latest.i2_a),
         &[
             ("I0", &t.currents[0], Color::Cyan),
             ("I1", &t.currents[1], Color::Green),
@@ -274,8 +274,11 @@ fn active_faults(frame: &mut Frame, area: Rect, s: &Status) {
 fn signals(frame: &mut Frame, area: Rect, sample: Option<&Sample>) {
     let lines = match sample {
         Some(x) => vec![
-            Line::from(format!("v_n {:.4} m/s   M_gn {:.0} N·m   M_gp {:.0} N·m", x.v_n, x.m_gn, x.m_gp)),
-            Line::from(format!("I0 {:.1} A   I1 {:.1} A   I2 {:.1} A", x.i0, x.i1, x.i2)),
+            Line::from(format!(
+                "v_n {:.4} m/s   M_gn {:.0} N·m   M_gp {:.0} N·m",
+                x.v_n_m_s, x.m_gn_nm, x.m_gp_nm
+            )),
+            Line::from(format!("I0 {:.1} A   I1 {:.1} A   I2 {:.1} A", x.i0_a, x.i1_a, x.i2_a)),
         ],
         None => vec![Line::from("no sample yet").fg(DIM)],
     };

@@ -2,8 +2,8 @@
 //! `status` and `samples`, the keys change the menu and the message, and `render` draws it.
 
 use bus::BusError;
+use bus::catalog::{CATALOGUE, FaultInfo, FaultKind};
 use bus::wire::{HmiReply, Sample, Status};
-use sim_core::fault::{CATALOGUE, FaultInfo, FaultKind};
 use std::time::Duration;
 
 /// Sim time the charts show, ns (the last 10 s).
@@ -144,10 +144,10 @@ impl Traces {
         self.last_kept_ns = Some(s.sim_time_ns);
         let t = s.sim_time_ns as f64 / 1e9;
         let oldest = s.sim_time_ns.saturating_sub(WINDOW_NS) as f64 / 1e9;
-        self.v_n.push(t, s.v_n, oldest);
-        self.m_gn.push(t, s.m_gn, oldest);
-        self.m_gp.push(t, s.m_gp, oldest);
-        for (trace, i) in self.currents.iter_mut().zip([s.i0, s.i1, s.i2]) {
+        self.v_n.push(t, s.v_n_m_s, oldest);
+        self.m_gn.push(t, s.m_gn_nm, oldest);
+        self.m_gp.push(t, s.m_gp_nm, oldest);
+        for (trace, i) in self.currents.iter_mut().zip([s.i0_a, s.i1_a, s.i2_a]) {
             trace.push(t, i, oldest);
         }
     }
@@ -224,7 +224,7 @@ mod tests {
     use bus::wire::fixed_text;
 
     fn sample(t_ms: u64, v: f64) -> Sample {
-        Sample { tick: t_ms, sim_time_ns: t_ms * 1_000_000, v_n: v, ..Default::default() }
+        Sample { tick: t_ms, sim_time_ns: t_ms * 1_000_000, v_n_m_s: v, ..Default::default() }
     }
 
     #[test]

@@ -2,13 +2,13 @@
 
 use super::render::render;
 use super::state::{Connection, Dashboard};
+use bus::catalog::FaultKind;
+use bus::catalog::{RunState, TripKind};
 use bus::wire::{DriveStatus, LoopHealth, Sample, Status};
 use ratatui::Terminal;
 use ratatui::backend::TestBackend;
 use ratatui::buffer::Buffer;
 use ratatui::style::Color;
-use sim_core::fault::FaultKind;
-use sim_core::switchgear::{RunState, TripKind};
 
 /// The screen as one string per row, and its buffer for colour checks.
 fn draw(d: &Dashboard, width: u16, height: u16) -> (Vec<String>, Buffer) {
@@ -67,12 +67,12 @@ fn running() -> Dashboard {
         d.push_sample(&Sample {
             tick: ms,
             sim_time_ns: ms * 1_000_000,
-            v_n: 1.2 * (1.0 - (-t).exp()),
-            m_gn: 20_000.0 + 500.0 * t.sin(),
-            m_gp: 9_000.0,
-            i0: 69.6,
-            i1: 69.6,
-            i2: 91.9,
+            v_n_m_s: 1.2 * (1.0 - (-t).exp()),
+            m_gn_nm: 20_000.0 + 500.0 * t.sin(),
+            m_gp_nm: 9_000.0,
+            i0_a: 69.6,
+            i1_a: 69.6,
+            i2_a: 91.9,
             ..Default::default()
         });
     }

@@ -1,0 +1,359 @@
+//! Operator requests: the [`HmiRequest`] builders the clients use and their decoder
+//! [`hmi_action`], which the node runs on every request it receives (after [`check_expiry`]).
+
+use super::{WireError, fault_code, fault_kind, finite, in_range, ns_in_range};
+use crate::wire::*;
+use sim_core::command::{Command, ControlMode};
+use sim_core::fault::{ALL_DRIVES, FaultKind, FaultSpec};
+use sim_core::params::StartOrder;
+use sim_core::profile::Activation;
+use sim_core::scenario::SCENARIOS;
+
+/// A time-mode change ([`HMI_SET_TIME_MODE`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TimeRequest {
+    Realtime {
+        speed: f64,
+    },
+    Afap,
+    Pause,
+    Lockstep,
+    /// Back to the mode before the pause.
+    Resume,
+}
+
+/// What an operator request asks of the node.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum HmiAction {
+    /// A command for the model.
+    Command(Command),
+    /// Nothing: answered with the current tick.
+    Ping,
+    /// Play the scenario `SCENARIOS[index]` from the tick of effect.
+    PlayScenario(usize),
+    SetTime(TimeRequest),
+    /// Step this many ticks while paused.
+    Step(u64),
+    /// Write a snapshot to the path in the request's `text` (validated: non-empty UTF-8).
+    Snapshot,
+}
+
+/// Whether a request received at CLOCK_REALTIME `now_unix_ns` may still take effect: refused
+/// when its expiry has passed ([`REASON_EXPIRED`]) or it has none ([`REASON_INVALID`]).
+pub fn check_expiry(r: &HmiRequest, now_unix_ns: u64) -> Result<(), WireError> {
+    match r.expires_unix_ns {
+        0 => Err(WireError::NoExpiry),
+        t if now_unix_ns > t => Err(WireError::Expired { late_ns: now_unix_ns - t }),
+        _ => Ok(()),
+    }
+}
+
+/// What the node does with a request received at CLOCK_REALTIME `now_unix_ns`, taking effect
+/// at sim time `now_ns`: [`check_expiry`], then [`hmi_action`].
+pub fn received_action(r: &HmiRequest, now_ns: u64, now_unix_ns: u64) -> Result<HmiAction, WireError> {
+    check_expiry(r, now_unix_ns)?;
+    hmi_action(r, now_ns)
+}
+
+/// What an HMI request asks for, taking effect at sim time `now_ns`; validated (the expiry
+/// apart: see [`received_action`]).
+pub fn hmi_action(r: &HmiRequest, now_ns: u64) -> Result<HmiAction, WireError> {
+    let a = &r.u64_args;
+    let cmd = match r.kind {
+        HMI_START => Command::Start {
+            order: match a[0] {
+                0 => None,
+                1 => Some(StartOrder::AuxiliaryFirst),
+                2 => Some(StartOrder::AllAtOnce),
+                code => return Err(WireError::UnknownStartOrder { code }),
+            },
+        },
+        HMI_STOP => Command::Stop,
+        HMI_ESTOP => Command::EStop,
+        HMI_RESET => Command::Reset,
+        HMI_SET_LOAD => Command::SetLoad {
+            target: in_range("load target", r.f64_args[0], 0.0, MAX_LOAD)?,
+            ramp_ns: ns_in_range("load ramp (ns)", a[0], MAX_RAMP_NS)?,
+        },
+        HMI_INJECT_FAULT => Command::InjectFault(fault_spec(r, now_ns)?),
+        HMI_CLEAR_FAULT => Command::ClearFault(fault_kind(a[0])?),
+        HMI_SET_CONTROL_MODE => Command::SetControlMode(match a[0] {
+            0 => ControlMode::Local,
+            1 => ControlMode::Remote,
+            code => return Err(WireError::UnknownControlMode { code }),
+        }),
+        HMI_PING => return Ok(HmiAction::Ping),
+        HMI_PLAY_SCENARIO => {
+            let n = usize::try_from(a[0]).unwrap_or(usize::MAX);
+            if n == 0 || n > SCENARIOS.len() {
+                return Err(WireError::UnknownScenario { code: a[0] });
+            }
+            return Ok(HmiAction::PlayScenario(n - 1));
+        }
+        HMI_SET_TIME_MODE => return time_request(r).map(HmiAction::SetTime),
+        HMI_STEP => {
+            if a[0] == 0 || a[0] > MAX_STEP_TICKS {
+                return Err(WireError::OutOfRange {
+                    field: "ticks to step",
+                    value: a[0] as f64,
+                    min: 1.0,
+                    max: MAX_STEP_TICKS as f64,
+                });
+            }
+            return Ok(HmiAction::Step(a[0]));
+        }
+        HMI_SNAPSHOT => {
+            request_path(&r.text).map_err(|why| WireError::InvalidText { why })?;
+            return Ok(HmiAction::Snapshot);
+        }
+        kind => return Err(WireError::UnknownRequest { kind }),
+    };
+    Ok(HmiAction::Command(cmd))
+}
+
+fn time_request(r: &HmiRequest) -> Result<TimeRequest, WireError> {
+    let code = r.u64_args[0];
+    Ok(match u8::try_from(code) {
+        Ok(TIME_REALTIME) => {
+            let speed = if r.f64_args[0] == 0.0 { 1.0 } else { r.f64_args[0] };
+            let speed = finite("speed", speed)?;
+            if !(speed > 0.0 && speed <= MAX_SPEED) {
+                return Err(WireError::OutOfRange { field: "speed", value: speed, min: 0.0, max: MAX_SPEED });
+            }
+            TimeRequest::Realtime { speed }
+        }
+        Ok(TIME_AFAP) => TimeRequest::Afap,
+        Ok(TIME_PAUSED) => TimeRequest::Pause,
+        Ok(TIME_LOCKSTEP) => TimeRequest::Lockstep,
+        Ok(TIME_RESUME) => TimeRequest::Resume,
+        _ => return Err(WireError::UnknownTimeMode { code }),
+    })
+}
+
+fn fault_spec(r: &HmiRequest, now_ns: u64) -> Result<FaultSpec, WireError> {
+    let kind = fault_kind(r.u64_args[0])?.ok_or(WireError::UnknownFault { code: 0 })?;
+    let info = kind.info();
+    let magnitude = if r.flags & HMI_FLAG_DEFAULT_MAGNITUDE != 0 {
+        info.default_magnitude
+    } else {
+        let (lo, hi) = info.magnitude_range;
+        in_range("fault magnitude", r.f64_args[0], lo, hi)?
+    };
+    let onset = ns_in_range("fault onset (ns)", r.u64_args[1], MAX_FAULT_TIME_NS)?;
+    let duration = ns_in_range("fault duration (ns)", r.u64_args[2], MAX_FAULT_TIME_NS)?;
+    let ramp_ns = ns_in_range("fault ramp (ns)", r.u64_args[3], MAX_FAULT_TIME_NS)?;
+    let mask = (r.flags >> HMI_DRIVE_MASK_SHIFT) & 0xff;
+    let drive_mask = match mask {
+        0 => ALL_DRIVES,
+        m if m <= u32::from(ALL_DRIVES) => m as u8,
+        m => return Err(WireError::InvalidDriveMask { mask: m }),
+    };
+    let onset_ns = if r.flags & HMI_FLAG_ABSOLUTE_ONSET != 0 { onset } else { now_ns + onset };
+    let end_ns = if duration == 0 { u64::MAX } else { onset_ns + duration };
+    let spec =
+        FaultSpec { kind, activation: Activation { onset_ns, end_ns, ramp_ns }, magnitude, drive_mask };
+    Ok(spec)
+}
+
+/// Request builders for clients.
+impl HmiRequest {
+    fn of(kind: u32) -> Self {
+        Self { kind, ..Default::default() }
+    }
+
+    /// Start with the configured order.
+    pub fn start() -> Self {
+        Self::of(HMI_START)
+    }
+
+    pub fn stop() -> Self {
+        Self::of(HMI_STOP)
+    }
+
+    pub fn estop() -> Self {
+        Self::of(HMI_ESTOP)
+    }
+
+    pub fn reset() -> Self {
+        Self::of(HMI_RESET)
+    }
+
+    pub fn ping() -> Self {
+        Self::of(HMI_PING)
+    }
+
+    /// Ramp k_z to `target` over `ramp_ns`.
+    pub fn set_load(target: f64, ramp_ns: u64) -> Self {
+        let mut r = Self::of(HMI_SET_LOAD);
+        r.f64_args[0] = target;
+        r.u64_args[0] = ramp_ns;
+        r
+    }
+
+    /// Inject a fault `delay_ns` after the tick of effect, every drive, abrupt; `magnitude`
+    /// `None` = the default.
+    pub fn inject_fault(kind: FaultKind, magnitude: Option<f64>, delay_ns: u64, duration_ns: u64) -> Self {
+        let mut r = Self::of(HMI_INJECT_FAULT);
+        r.u64_args = [fault_code(kind).into(), delay_ns, duration_ns, 0];
+        match magnitude {
+            Some(m) => r.f64_args[0] = m,
+            None => r.flags |= HMI_FLAG_DEFAULT_MAGNITUDE,
+        }
+        r
+    }
+
+    /// Clear one fault kind, or all.
+    pub fn clear_fault(kind: Option<FaultKind>) -> Self {
+        let mut r = Self::of(HMI_CLEAR_FAULT);
+        r.u64_args[0] = kind.map_or(0, |k| fault_code(k).into());
+        r
+    }
+
+    /// Start with an explicit order.
+    pub fn start_with(order: StartOrder) -> Self {
+        let mut r = Self::of(HMI_START);
+        r.u64_args[0] = match order {
+            StartOrder::AuxiliaryFirst => 1,
+            StartOrder::AllAtOnce => 2,
+        };
+        r
+    }
+
+    /// Play scenario `SCENARIOS[index]`.
+    pub fn play_scenario(index: usize) -> Self {
+        let mut r = Self::of(HMI_PLAY_SCENARIO);
+        r.u64_args[0] = index as u64 + 1;
+        r
+    }
+
+    /// Change the time mode (`TIME_*`); `speed` matters for [`TIME_REALTIME`] only.
+    pub fn set_time_mode(mode: u8, speed: f64) -> Self {
+        let mut r = Self::of(HMI_SET_TIME_MODE);
+        r.u64_args[0] = mode.into();
+        r.f64_args[0] = speed;
+        r
+    }
+
+    /// Step `ticks` while paused.
+    pub fn step(ticks: u64) -> Self {
+        let mut r = Self::of(HMI_STEP);
+        r.u64_args[0] = ticks;
+        r
+    }
+
+    /// Write a snapshot to `path` (send an absolute one: the node resolves relative paths
+    /// against its own working directory). A path longer than [`HMI_TEXT_LEN`] bytes is cut:
+    /// [`HmiRequest::try_snapshot`] refuses it instead.
+    pub fn snapshot(path: &str) -> Self {
+        let mut r = Self::of(HMI_SNAPSHOT);
+        r.text = fixed_text(path);
+        r
+    }
+
+    /// [`HmiRequest::snapshot`], refused by [`check_snapshot_path`] (empty, or longer than
+    /// [`MAX_SNAPSHOT_PATH_LEN`] bytes).
+    pub fn try_snapshot(path: &str) -> Result<Self, WireError> {
+        check_snapshot_path(path).map_err(|why| WireError::InvalidText { why })?;
+        Ok(Self::snapshot(path))
+    }
+
+    pub fn set_control_mode(mode: ControlMode) -> Self {
+        let mut r = Self::of(HMI_SET_CONTROL_MODE);
+        r.u64_args[0] = u64::from(mode == ControlMode::Remote);
+        r
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hmi_requests_reject_bad_values() {
+        assert!(matches!(
+            hmi_action(&HmiRequest::start(), 0),
+            Ok(HmiAction::Command(Command::Start { order: None }))
+        ));
+        assert!(matches!(hmi_action(&HmiRequest::ping(), 0), Ok(HmiAction::Ping)));
+        let mut play = HmiRequest { kind: HMI_PLAY_SCENARIO, ..Default::default() };
+        play.u64_args[0] = 4;
+        assert_eq!(hmi_action(&play, 0), Ok(HmiAction::PlayScenario(3)));
+        play.u64_args[0] = 9;
+        assert!(matches!(hmi_action(&play, 0), Err(WireError::UnknownScenario { code: 9 })));
+        for bad in [f64::NAN, f64::INFINITY, -0.5, 2.5] {
+            let e = hmi_action(&HmiRequest::set_load(bad, 0), 0).unwrap_err();
+            assert_eq!(e.code(), REASON_INVALID, "{bad}");
+        }
+        let mut r = HmiRequest::inject_fault(FaultKind::LowerGutterDust, Some(f64::NAN), 0, 0);
+        assert!(matches!(hmi_action(&r, 0), Err(WireError::NonFinite { .. })));
+        r.u64_args[0] = 99;
+        assert!(matches!(hmi_action(&r, 0), Err(WireError::UnknownFault { code: 99 })));
+        let r = HmiRequest { kind: 77, ..Default::default() };
+        assert!(matches!(hmi_action(&r, 0), Err(WireError::UnknownRequest { kind: 77 })));
+        let r = HmiRequest { kind: HMI_STEP, ..Default::default() };
+        assert_eq!(hmi_action(&r, 0).unwrap_err().code(), REASON_INVALID);
+    }
+
+    #[test]
+    fn time_step_and_snapshot_requests() {
+        let mut r = HmiRequest { kind: HMI_SET_TIME_MODE, ..Default::default() };
+        assert_eq!(hmi_action(&r, 0), Ok(HmiAction::SetTime(TimeRequest::Realtime { speed: 1.0 })));
+        r.f64_args[0] = 2.5;
+        assert_eq!(hmi_action(&r, 0), Ok(HmiAction::SetTime(TimeRequest::Realtime { speed: 2.5 })));
+        for bad in [-1.0, 1001.0, f64::NAN] {
+            r.f64_args[0] = bad;
+            assert_eq!(hmi_action(&r, 0).unwrap_err().code(), REASON_INVALID, "{bad}");
+        }
+        for (code, want) in [
+            (TIME_AFAP, TimeRequest::Afap),
+            (TIME_PAUSED, TimeRequest::Pause),
+            (TIME_LOCKSTEP, TimeRequest::Lockstep),
+            (TIME_RESUME, TimeRequest::Resume),
+        ] {
+            r.u64_args[0] = code.into();
+            assert_eq!(hmi_action(&r, 0), Ok(HmiAction::SetTime(want)));
+        }
+        r.u64_args[0] = 5;
+        assert!(hmi_action(&r, 0).unwrap_err().to_string().contains("unknown time mode 5"));
+        let mut step = HmiRequest { kind: HMI_STEP, ..Default::default() };
+        step.u64_args[0] = 7;
+        assert_eq!(hmi_action(&step, 0), Ok(HmiAction::Step(7)));
+        let mut snap = HmiRequest { kind: HMI_SNAPSHOT, ..Default::default() };
+        assert!(hmi_action(&snap, 0).unwrap_err().to_string().contains("path is empty"));
+        snap.text = fixed_text("/tmp/x.snap");
+        assert_eq!(hmi_action(&snap, 0), Ok(HmiAction::Snapshot));
+        assert_eq!(HmiRequest::try_snapshot("/tmp/x.snap").unwrap().text, snap.text);
+        assert!(HmiRequest::try_snapshot(&"x".repeat(HMI_TEXT_LEN + 1)).is_err());
+        assert!(HmiRequest::try_snapshot("").is_err());
+        snap.text[0] = 0xff;
+        assert!(hmi_action(&snap, 0).unwrap_err().to_string().contains("not UTF-8"));
+    }
+
+    #[test]
+    fn fault_injection_is_relative_to_the_tick_of_effect() {
+        let r = HmiRequest::inject_fault(FaultKind::VnTransducer, None, 500, 1000);
+        let Ok(HmiAction::Command(Command::InjectFault(s))) = hmi_action(&r, 2_000) else { panic!() };
+        assert_eq!((s.activation.onset_ns, s.activation.end_ns), (2_500, 3_500));
+        let mut abs = r;
+        abs.flags |= HMI_FLAG_ABSOLUTE_ONSET;
+        let Ok(HmiAction::Command(Command::InjectFault(s))) = hmi_action(&abs, 2_000) else { panic!() };
+        assert_eq!((s.activation.onset_ns, s.activation.end_ns), (500, 1_500));
+        assert_eq!(s.magnitude, FaultKind::VnTransducer.info().default_magnitude);
+        assert!(s.validate().is_ok());
+    }
+
+    #[test]
+    fn expired_requests_and_requests_without_expiry_are_refused() {
+        let mut r = HmiRequest::start();
+        let e = received_action(&r, 0, 5).unwrap_err();
+        assert_eq!((e, e.code()), (WireError::NoExpiry, REASON_INVALID));
+        r.expires_unix_ns = 3_000_000_000;
+        let e = received_action(&r, 0, 5_000_000_000).unwrap_err();
+        assert_eq!((e, e.code()), (WireError::Expired { late_ns: 2_000_000_000 }, REASON_EXPIRED));
+        assert!(e.to_string().contains("expired 2000 ms ago"), "{e}");
+        assert_eq!(received_action(&r, 0, 3_000_000_000), hmi_action(&r, 0));
+        // Expiry is judged before anything else.
+        r.kind = 77;
+        assert_eq!(received_action(&r, 0, u64::MAX).unwrap_err().code(), REASON_EXPIRED);
+    }
+}
