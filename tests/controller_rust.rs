@@ -99,7 +99,7 @@ fn the_load_supervisor_asks_to_cut_the_load_then_stops_before_the_relay_trips() 
         .iter()
         .filter(|x| x.tick > load_tick && x.tick <= cut.tick)
         .rev()
-        .take_while(|x| [x.i0, x.i1, x.i2].iter().any(|i| *i > 321.6))
+        .take_while(|x| [x.i0_a, x.i1_a, x.i2_a].iter().any(|i| *i > 321.6))
         .count() as u64;
     assert!((2000..=2100).contains(&above), "raised after {above} ticks above I_pn");
     assert_eq!(cut.run_state, RUNNING, "a request, not a stop: {cut:?}");
@@ -304,6 +304,6 @@ fn two_lockstep_runs_with_the_same_seed_are_bit_identical() {
     assert_eq!(aux, 1000, "S1's start at 1 s reaches the controller at its tick");
     // The conveyor ran: at speed by the end.
     let end = &a[a.len() - 200..];
-    let v = end.iter().map(|s| s.v_n).sum::<f64>() / end.len() as f64;
+    let v = end.iter().map(|s| s.v_n_m_s).sum::<f64>() / end.len() as f64;
     assert!((1.1..1.3).contains(&v), "v_n {v} at the end");
 }

@@ -628,8 +628,8 @@ struct HmiReplyV0 {
 
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
 #[repr(C)]
-#[type_name("scraper.Sample.v2")]
-struct SampleV2 {
+#[type_name("scraper.Sample.v1")]
+struct SampleV1 {
     tick: u64,
     channels: [f64; 8],
 }
@@ -694,7 +694,7 @@ impl OldNode {
 
 fn assert_names_both_versions(what: &str, text: &str) {
     assert!(
-        text.contains("speaks wire version 0, this program version 1"),
+        text.contains("speaks wire version 0, this program version 2"),
         "{what} does not name both versions: {text}"
     );
 }
@@ -763,25 +763,25 @@ fn a_client_of_another_wire_version_is_refused_by_a_running_node() {
     let config = node.config.clone();
     let client = NodeBuilder::new().config(&config).create::<ipc::Service>().unwrap();
     let name = services::service_name(&instance, Leaf::Samples).unwrap();
-    // A build of wire version 2: another type and another attribute.
+    // A build of wire version 1 (the old one): another type and another attribute.
     let e = client
         .service_builder(&name)
-        .publish_subscribe::<SampleV2>()
-        .open_with_attributes(&wire_version("2"))
-        .expect_err("a client of wire version 2 opened a node of wire version 1");
-    eprintln!("iceoryx2 refuses a v2 client: {e:?}");
+        .publish_subscribe::<SampleV1>()
+        .open_with_attributes(&wire_version("1"))
+        .expect_err("a client of wire version 1 opened a node of wire version 2");
+    eprintln!("iceoryx2 refuses a v1 client: {e:?}");
     // The right type but the attribute of another version.
     let e = client
         .service_builder(&name)
         .publish_subscribe::<Sample>()
-        .open_with_attributes(&wire_version("2"))
-        .expect_err("an attribute of wire version 2 was accepted");
+        .open_with_attributes(&wire_version("1"))
+        .expect_err("an attribute of wire version 1 was accepted");
     assert!(format!("{e:?}").contains("IncompatibleAttributes"), "{e:?}");
     // What that client is told: both versions.
     let theirs = services::existing_wire_version(&config, &instance, Leaf::Samples).unwrap();
     assert_eq!(theirs, WIRE_VERSION.to_string());
-    let told = BusError::VersionMismatch { service: name.as_str().to_owned(), theirs, ours: 2 }.to_string();
-    assert!(told.contains("speaks wire version 1, this program version 2"), "{told}");
+    let told = BusError::VersionMismatch { service: name.as_str().to_owned(), theirs, ours: 1 }.to_string();
+    assert!(told.contains("speaks wire version 2, this program version 1"), "{told}");
     // The node is undisturbed.
     ping(&bus, PATIENCE).expect("the node answers");
     node.interrupt();

@@ -95,12 +95,12 @@ fn commands_take_effect_and_faults_change_the_physics() {
     wait_status(&inst, "U3 active", |s| s["active_faults"].as_array().unwrap().iter().any(|f| f == "U3"));
     std::thread::sleep(Duration::from_millis(2500));
     let after = collect(&bus, 400);
-    let mean = |p: &[(Sample, Truth)]| p.iter().map(|(_, t)| t.m_gn).sum::<f64>() / p.len() as f64;
+    let mean = |p: &[(Sample, Truth)]| p.iter().map(|(_, t)| t.m_gn_nm).sum::<f64>() / p.len() as f64;
     assert!(mean(&after) > mean(&before) * 1.08, "U3: M_gn {} → {}", mean(&before), mean(&after));
 
     // U6 raises the noise of v_n only.
-    let vn = |s: &Sample, t: &Truth| s.v_n - t.v_n;
-    let mgn = |s: &Sample, t: &Truth| s.m_gn - t.m_gn;
+    let vn = |s: &Sample, t: &Truth| s.v_n_m_s - t.v_n_m_s;
+    let mgn = |s: &Sample, t: &Truth| s.m_gn_nm - t.m_gn_nm;
     let quiet = collect(&bus, 500);
     ok_json(&inst, &["fault", "inject", "U6"]);
     wait_status(&inst, "U6 active", |s| s["active_faults"].as_array().unwrap().iter().any(|f| f == "U6"));

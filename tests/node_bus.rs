@@ -197,7 +197,7 @@ fn same_seed_and_commands_are_bit_identical_in_afap_and_realtime() {
         assert_eq!(bits(a), bits(r), "tick {} differs", a.tick);
     }
     // The conveyor did run: the chain moves by the end.
-    assert!(afap.last().unwrap().v_n > 0.1, "{:?}", afap.last());
+    assert!(afap.last().unwrap().v_n_m_s > 0.1, "{:?}", afap.last());
 }
 
 #[test]

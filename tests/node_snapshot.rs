@@ -110,7 +110,7 @@ fn a_snapshot_of_a_running_node_continues_bit_identically() {
     args.extend_from_slice(&common);
     let (c, _) = run_all("snap-whole", &args);
     assert_same(&b, &c[t as usize..]);
-    assert!(c.last().unwrap().v_n > 0.1, "the conveyor ran: {:?}", c.last());
+    assert!(c.last().unwrap().v_n_m_s > 0.1, "the conveyor ran: {:?}", c.last());
 
     // The continued run's recording embeds the snapshot and replays bit-identically.
     let o = bin().arg("replay").arg(&rec).arg("--verify").output().unwrap();

@@ -170,7 +170,7 @@ fn paused_steps_exactly_n_ticks_and_switches_modes_without_a_burst() {
 fn command_after(sample: Option<&Sample>, next: u64, mains: &mut bool) -> ControlCommand {
     if let Some(s) = sample
         && next >= 400
-        && s.i2 < 300.0
+        && s.i2_a < 300.0
     {
         *mains = true;
     }
@@ -262,7 +262,7 @@ fn closed_loop_lockstep_runs_are_bit_identical() {
         assert_eq!(bits(x), bits(y), "tick {} differs", x.tick);
     }
     // The controller did close the loop: the chain runs by the end.
-    assert!(a.last().unwrap().v_n > 0.1, "{:?}", a.last());
+    assert!(a.last().unwrap().v_n_m_s > 0.1, "{:?}", a.last());
 }
 
 #[test]

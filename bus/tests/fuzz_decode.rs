@@ -47,6 +47,7 @@ fn hmi_from_bytes(b: &[u8]) -> HmiRequest {
     let mut r = Bytes(b);
     HmiRequest {
         request_id: r.u64(),
+        expires_unix_ns: r.u64(),
         kind: r.u32(),
         flags: r.u32(),
         f64_args: [r.f64(), r.f64(), r.f64(), r.f64()],
@@ -96,7 +97,7 @@ fn edgy_u64() -> impl Strategy<Value = u64> {
     prop_oneof![
         3 => 0u64..=10,
         2 => prop::sample::select(vec![
-            convert::MAX_FAULT_TIME_NS - 1, convert::MAX_FAULT_TIME_NS, convert::MAX_FAULT_TIME_NS + 1,
+            MAX_FAULT_TIME_NS - 1, MAX_FAULT_TIME_NS, MAX_FAULT_TIME_NS + 1,
             sim_core::simulation::MAX_RAMP_NS, sim_core::simulation::MAX_RAMP_NS + 1,
             u64::MAX, u64::MAX - 1, u64::from(u32::MAX), 1 << 63, 1_000_000, 500_000_000,
         ]),
@@ -149,6 +150,7 @@ fn near_valid_hmi() -> impl Strategy<Value = HmiRequest> {
     (any::<u64>(), kind, flags, prop::array::uniform4(edgy_f64()), prop::array::uniform4(edgy_u64()), text)
         .prop_map(|(request_id, kind, flags, f64_args, u64_args, text)| HmiRequest {
             request_id,
+            expires_unix_ns: request_id,
             kind,
             flags,
             f64_args,

@@ -243,7 +243,7 @@ pub fn start_and_hold(node: &mut NodeProc, ctl: &mut CtlProc, watch: &mut Watch,
         .sampled
         .iter()
         .filter(|x| x.tick + 1000 > end.tick && x.tick <= end.tick)
-        .map(|x| x.v_n)
+        .map(|x| x.v_n_m_s)
         .collect();
     assert!(last_second.len() > 500, "only {} samples in the last second held", last_second.len());
     let v_n = last_second.iter().sum::<f64>() / last_second.len() as f64;
