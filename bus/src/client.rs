@@ -13,7 +13,7 @@
 //! let reply = hmi.request(HmiRequest::start(), Duration::from_secs(1))?;
 //! println!("start takes effect at tick {}", reply.tick);
 //! while let Some(s) = samples.try_recv()? {
-//!     println!("tick {}: v_n = {} m/s", s.tick, s.v_n);
+//!     println!("tick {}: v_n = {} m/s", s.tick, s.v_n_m_s);
 //! }
 //! # Ok::<(), bus::BusError>(())
 //! ```

@@ -442,7 +442,7 @@ class Controller:
         self.last_tick = s.tick
         self.next_tick = s.tick + 1
         self.at = (s.tick, s.sim_time_ns)
-        self.logic.on_sample(s.sim_time_ns, (s.i0, s.i1, s.i2))
+        self.logic.on_sample(s.sim_time_ns, (s.i0_a, s.i1_a, s.i2_a))
 
     def status_once(self, st):
         if not self.connected:

@@ -13,9 +13,13 @@ Service names are ``scraper/<instance>/<leaf>``; every service carries the attri
 
 import ctypes
 
-WIRE_VERSION = 1
+WIRE_VERSION = 2
 WIRE_VERSION_KEY = "wire-version"
 DRIVES = 3
+# Slots of Truth.faults (indexed by fault kind; those past the catalogue stay empty).
+FAULT_SLOTS = 16
+HMI_TEXT_LEN = 256
+REASON_LEN = 96
 
 # Leaves of the services under scraper/<instance>/.
 SAMPLES = "samples"
@@ -80,6 +84,8 @@ REASON_PAST_TICK = 102
 REASON_TOO_FAR_AHEAD = 103
 REASON_STALE_HEARTBEAT = 109
 REASON_TOO_MANY = 104
+# An operator request that arrived after its expires_unix_ns (CLOCK_REALTIME, ns since the epoch).
+REASON_EXPIRED = 110
 
 # Event kinds and sources the controller reads.
 EVENT_START = 1
@@ -100,17 +106,63 @@ class Sample(ctypes.Structure):
         ("tick", ctypes.c_uint64),
         ("sim_time_ns", ctypes.c_uint64),
         ("wall_time_ns", ctypes.c_uint64),
-        ("m_gn", ctypes.c_double),
-        ("m_gp", ctypes.c_double),
-        ("v_n", ctypes.c_double),
-        ("i0", ctypes.c_double),
-        ("i1", ctypes.c_double),
-        ("i2", ctypes.c_double),
+        ("m_gn_nm", ctypes.c_double),
+        ("m_gp_nm", ctypes.c_double),
+        ("v_n_m_s", ctypes.c_double),
+        ("i0_a", ctypes.c_double),
+        ("i1_a", ctypes.c_double),
+        ("i2_a", ctypes.c_double),
     ]
 
     @staticmethod
     def type_name() -> str:
-        return "scraper.Sample.v1"
+        return "scraper.Sample.v2"
+
+
+class FaultLabel(ctypes.Structure):
+    """One fault in force: ``kind`` 0 = empty slot, else the fault's code (1 = U1 … 8 = PL)."""
+
+    _fields_ = [
+        ("kind", ctypes.c_uint8),
+        ("active", ctypes.c_uint8),
+        ("drive_mask", ctypes.c_uint8),
+        ("_pad", ctypes.c_uint8 * 5),
+        ("onset_tick", ctypes.c_uint64),
+        ("onset_ns", ctypes.c_uint64),
+        ("end_ns", ctypes.c_uint64),
+        ("ramp_ns", ctypes.c_uint64),
+        ("magnitude", ctypes.c_double),
+        ("effect", ctypes.c_double),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "scraper.FaultLabel.v2"
+
+
+class Truth(ctypes.Structure):
+    """The noise-free channels, the spring forces (N) and the fault labels, once per tick."""
+
+    _fields_ = [
+        ("tick", ctypes.c_uint64),
+        ("sim_time_ns", ctypes.c_uint64),
+        ("m_gn_nm", ctypes.c_double),
+        ("m_gp_nm", ctypes.c_double),
+        ("v_n_m_s", ctypes.c_double),
+        ("i0_a", ctypes.c_double),
+        ("i1_a", ctypes.c_double),
+        ("i2_a", ctypes.c_double),
+        ("k_z", ctypes.c_double),
+        ("f_max_n", ctypes.c_double),
+        ("f_min_n", ctypes.c_double),
+        ("fault_mask", ctypes.c_uint32),
+        ("fault_count", ctypes.c_uint32),
+        ("faults", FaultLabel * FAULT_SLOTS),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "scraper.Truth.v2"
 
 
 class DriveStatus(ctypes.Structure):
@@ -130,7 +182,7 @@ class DriveStatus(ctypes.Structure):
 
     @staticmethod
     def type_name() -> str:
-        return "scraper.DriveStatus.v1"
+        return "scraper.DriveStatus.v2"
 
 
 class LoopHealth(ctypes.Structure):
@@ -153,7 +205,7 @@ class LoopHealth(ctypes.Structure):
 
     @staticmethod
     def type_name() -> str:
-        return "scraper.LoopHealth.v1"
+        return "scraper.LoopHealth.v2"
 
 
 class Status(ctypes.Structure):
@@ -187,7 +239,7 @@ class Status(ctypes.Structure):
 
     @staticmethod
     def type_name() -> str:
-        return "scraper.Status.v1"
+        return "scraper.Status.v2"
 
 
 class Event(ctypes.Structure):
@@ -207,7 +259,7 @@ class Event(ctypes.Structure):
 
     @staticmethod
     def type_name() -> str:
-        return "scraper.Event.v1"
+        return "scraper.Event.v2"
 
 
 class ControlCommand(ctypes.Structure):
@@ -226,8 +278,45 @@ class ControlCommand(ctypes.Structure):
 
     @staticmethod
     def type_name() -> str:
-        return "scraper.ControlCommand.v1"
+        return "scraper.ControlCommand.v2"
+
+
+class HmiRequest(ctypes.Structure):
+    """An operator request. ``expires_unix_ns`` is CLOCK_REALTIME (``time.time_ns()``) after
+    which the node refuses it (REASON_EXPIRED) instead of applying it; 0 is refused as invalid."""
+
+    _fields_ = [
+        ("request_id", ctypes.c_uint64),
+        ("expires_unix_ns", ctypes.c_uint64),
+        ("kind", ctypes.c_uint32),
+        ("flags", ctypes.c_uint32),
+        ("f64_args", ctypes.c_double * 4),
+        ("u64_args", ctypes.c_uint64 * 4),
+        ("text", ctypes.c_uint8 * HMI_TEXT_LEN),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "scraper.HmiRequest.v2"
+
+
+class HmiReply(ctypes.Structure):
+    """The node's answer to one ``HmiRequest``."""
+
+    _fields_ = [
+        ("request_id", ctypes.c_uint64),
+        ("tick", ctypes.c_uint64),
+        ("accepted", ctypes.c_uint8),
+        ("_pad", ctypes.c_uint8 * 3),
+        ("reason_code", ctypes.c_uint32),
+        ("value", ctypes.c_double),
+        ("reason", ctypes.c_uint8 * REASON_LEN),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "scraper.HmiReply.v2"
 
 
 # Every mirrored type, nested ones first (check_layout.py walks them).
-TYPES = [Sample, DriveStatus, LoopHealth, Status, Event, ControlCommand]
+TYPES = [Sample, FaultLabel, Truth, DriveStatus, LoopHealth, Status, Event, ControlCommand, HmiRequest, HmiReply]

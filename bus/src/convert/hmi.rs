@@ -148,8 +148,8 @@ fn fault_spec(r: &HmiRequest, now_ns: u64) -> Result<FaultSpec, WireError> {
         m if m <= u32::from(ALL_DRIVES) => m as u8,
         m => return Err(WireError::InvalidDriveMask { mask: m }),
     };
-    let onset_ns = if r.flags & HMI_FLAG_ABSOLUTE_ONSET != 0 { onset } else { now_ns + onset };
-    let end_ns = if duration == 0 { u64::MAX } else { onset_ns + duration };
+    let onset_ns = if r.flags & HMI_FLAG_ABSOLUTE_ONSET != 0 { onset } else { now_ns.saturating_add(onset) };
+    let end_ns = if duration == 0 { u64::MAX } else { onset_ns.saturating_add(duration) };
     let spec =
         FaultSpec { kind, activation: Activation { onset_ns, end_ns, ramp_ns }, magnitude, drive_mask };
     Ok(spec)

@@ -176,6 +176,7 @@ fn constants() -> Vec<(&'static str, u64)> {
         ("NO_END", NO_END),
         ("FAULT_SLOTS", FAULT_SLOTS as u64),
         ("HMI_TEXT_LEN", HMI_TEXT_LEN as u64),
+        ("REASON_LEN", REASON_LEN as u64),
         ("MAX_SNAPSHOT_PATH_LEN", MAX_SNAPSHOT_PATH_LEN as u64),
         ("MAX_FAULT_TIME_NS", MAX_FAULT_TIME_NS),
         ("MAX_STEP_TICKS", MAX_STEP_TICKS),

@@ -13,7 +13,8 @@ pub const MAX_SPEED: f64 = 1000.0;
 pub const MAX_LOAD: f64 = sim_core::simulation::MAX_LOAD;
 /// Longest load ramp, ns.
 pub const MAX_RAMP_NS: u64 = sim_core::simulation::MAX_RAMP_NS;
-/// Longest onset delay, fault duration or fault ramp an HMI request may ask for: 11 days, ns.
+/// Longest onset delay, fault duration or fault ramp an HMI request may ask for, ns: 1e18 ns,
+/// about 31.7 years (in effect "no limit" short of overflow).
 pub const MAX_FAULT_TIME_NS: u64 = 1_000_000_000_000_000;
 /// Most ticks one [`HMI_STEP`](super::HMI_STEP) may ask for (about 11.6 days of sim time at 1 ms).
 pub const MAX_STEP_TICKS: u64 = 1_000_000_000;
