@@ -32,8 +32,8 @@ pub fn control_mode_name(code: u8) -> &'static str {
 
 pub fn operator_command_name(code: u32) -> &'static str {
     match code {
-        1 => "start",
-        2 => "stop",
+        OPERATOR_START => "start",
+        OPERATOR_STOP => "stop",
         _ => "none",
     }
 }
@@ -118,7 +118,7 @@ pub fn run(cli: &Cli, timeout: Duration) -> Result<()> {
         };
         println!(
             "{d} {:<4} {:<4} {:<10} {:<15} {:>7.1} A  {:>7.2} rad/s  {:>3.0} %",
-            if d == 2 { "aux" } else { "main" },
+            if d + 1 == DRIVES { "aux" } else { "main" },
             if x.control_voltage == 1 { "on" } else { "off" },
             if x.contactor == 1 { "closed" } else { "open" },
             trip,

@@ -102,9 +102,9 @@ pub fn fill_status(s: &mut Status, o: &Outputs) {
     s.numerical_fault = o.numerical_fault.into();
     s.fault_mask = o.fault_mask.into();
     s.operator_command = match o.operator_command {
-        OperatorCommand::None => 0,
-        OperatorCommand::Start => 1,
-        OperatorCommand::Stop => 2,
+        OperatorCommand::None => OPERATOR_NONE,
+        OperatorCommand::Start => OPERATOR_START,
+        OperatorCommand::Stop => OPERATOR_STOP,
     };
     s.controller_request = o.controller_request;
     s.k_z = o.k_z;

@@ -81,7 +81,8 @@ use crate::error::BusError;
 use crate::health::{self, HealthStats};
 use crate::recorder::{self, RecordOptions, RecordingSummary};
 use crate::rt::{self, RtGrant, RtRequest};
-use crate::services::{self, node_name};
+use crate::services::{self, node_name, scan_nodes};
+use crate::wire::MAX_SPEED;
 use iceoryx2::prelude::*;
 use sim_core::command::ControlMode;
 use sim_core::recording::Header;
@@ -116,9 +117,6 @@ impl TimeMode {
         }
     }
 }
-
-pub use crate::services::scan_nodes;
-pub use crate::wire::MAX_SPEED;
 
 /// Everything `scraper-sim run` decides before the loop starts.
 #[derive(Debug, Clone)]

@@ -5,7 +5,7 @@ use super::link::RETRY;
 use super::state::{Connection, Dashboard, FaultMenu, Trace, Traces};
 use crate::status::{control_mode_name, fault_ids, run_state_name, time_mode_name, trip_name};
 use bus::catalog::CATALOGUE;
-use bus::wire::{DriveStatus, LoopHealth, MAX, P50, P99, Sample, Status, TIME_REALTIME};
+use bus::wire::{DRIVES, DriveStatus, LoopHealth, MAX, P50, P99, Sample, Status, TIME_REALTIME};
 use ratatui::Frame;
 use ratatui::layout::{Constraint, Flex, Layout, Rect};
 use ratatui::style::{Color, Style, Stylize};
@@ -235,7 +235,7 @@ fn switchgear(frame: &mut Frame, area: Rect, s: &Status) {
 }
 
 fn drive_line(d: usize, x: &DriveStatus) -> Line<'static> {
-    let role = if d == 2 { "aux " } else { "main" };
+    let role = if d + 1 == DRIVES { "aux " } else { "main" };
     // The value that tripped it; e-stop and watchdog trips carry none (0).
     let trip = match x.trip_code {
         0 => "none".to_string(),

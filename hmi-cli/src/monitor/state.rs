@@ -3,7 +3,7 @@
 
 use bus::BusError;
 use bus::catalog::{CATALOGUE, FaultInfo, FaultKind};
-use bus::wire::{HmiReply, Sample, Status};
+use bus::wire::{DRIVES, HmiReply, Sample, Status};
 use std::time::Duration;
 
 /// Sim time the charts show, ns (the last 10 s).
@@ -126,7 +126,7 @@ pub struct Traces {
     /// Tail sprocket torque, N·m.
     pub m_gp: Trace,
     /// Motor currents I0, I1, I2, A.
-    pub currents: [Trace; 3],
+    pub currents: [Trace; DRIVES],
     last_kept_ns: Option<u64>,
 }
 
