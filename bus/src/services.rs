@@ -22,7 +22,7 @@ pub const ROOT_ENV: &str = "SCRAPER_IOX_ROOT";
 /// Longest instance name.
 pub const MAX_INSTANCE_LEN: usize = 64;
 
-/// Capacities of the services (DESIGN.md: set explicitly, never iceoryx2's defaults).
+/// Capacities of the services (set explicitly, never iceoryx2's defaults).
 pub mod capacity {
     /// Subscribers of `samples` (controllers, HMI, recorders, tests).
     pub const SAMPLE_SUBSCRIBERS: usize = 16;

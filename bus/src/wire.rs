@@ -1,4 +1,4 @@
-//! The wire types of the bus (docs/architecture.md "Bus contract"): fixed-size `#[repr(C)]`
+//! The wire types of the bus (docs/controllers.md, "Services"): fixed-size `#[repr(C)]`
 //! payloads with versioned type names. iceoryx2 checks only a payload's name, size and alignment when a service
 //! is opened, so every padding byte is an explicit field and `layout_tests` pins each offset.
 //!
