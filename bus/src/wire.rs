@@ -1,6 +1,7 @@
 //! The wire types of the bus (docs/controllers.md, "Services"): fixed-size `#[repr(C)]`
-//! payloads with versioned type names. iceoryx2 checks only a payload's name, size and alignment when a service
-//! is opened, so every padding byte is an explicit field and `layout_tests` pins each offset.
+//! payloads with versioned type names. iceoryx2 checks only a payload's name, size and
+//! alignment when a service is opened, so every padding byte is an explicit field and
+//! `layout_tests` pins each offset.
 //!
 //! Codes on the wire are small integers; the `*_CODE` constants and the `code` helpers of
 //! `sim_core` (`RunState::code`, `TripKind::code`, `Refusal::code`) define them. Measured
