@@ -32,6 +32,8 @@ enum Cmd {
     Replay(commands::replay::ReplayArgs),
     /// Soak test: node, controller and fault injector for hours, then a report and a verdict.
     Soak(commands::soak::SoakArgs),
+    /// Protocol gateways in front of a node: `gateway modbus` (Modbus TCP).
+    Gateway(commands::gateway::GatewayArgs),
     /// Measure model step cost, real-time factor and batch throughput.
     Bench(commands::bench::BenchArgs),
 }
@@ -49,6 +51,7 @@ fn main() -> ExitCode {
         Cmd::Replay(a) => commands::replay::run(&cli.common, a),
         Cmd::Soak(a) => commands::soak::run(&cli.common, a),
         Cmd::Bench(a) => commands::bench::run(&cli.common, a),
+        Cmd::Gateway(a) => commands::gateway::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

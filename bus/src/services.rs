@@ -44,6 +44,8 @@ pub mod capacity {
     pub const TICK_LISTENERS: usize = 32;
     /// Nodes that may open one service.
     pub const NODES: usize = 64;
+    /// Subscribers of a gateway's counters (HMIs, tests).
+    pub const GATEWAY_SUBSCRIBERS: usize = 16;
     /// Samples a subscriber may hold at once.
     pub const BORROWED: usize = 4;
 }
@@ -58,6 +60,8 @@ pub enum Leaf {
     Hmi,
     Events,
     Tick,
+    /// A protocol gateway's counters ([`crate::wire::GatewayStatus`]).
+    Gateway,
 }
 
 impl Leaf {
@@ -70,6 +74,7 @@ impl Leaf {
             Self::Hmi => "hmi",
             Self::Events => "events",
             Self::Tick => "tick",
+            Self::Gateway => "gateway",
         }
     }
 

@@ -488,6 +488,10 @@ impl core::fmt::Write for FixedWriter<'_> {
     }
 }
 
+#[path = "wire/gateway.rs"]
+mod gateway;
+pub use gateway::*;
+
 #[cfg(test)]
 #[path = "wire/layout_tests.rs"]
 mod layout_tests;

@@ -2,6 +2,7 @@
 
 pub mod batch;
 pub mod bench;
+pub mod gateway;
 pub mod motor;
 pub mod plot;
 pub mod replay;

@@ -1,0 +1,112 @@
+//! The process image: everything a gateway serves, read from the node's latest `Sample`, `Truth`
+//! and `Status`. This is the one place that reads wire fields; every protocol reads [`Image`].
+//!
+//! Names are the batch CSV's unit-suffixed column names (`v_n_m_s`, `i0_meas_a`, …).
+
+use bus::wire::{DRIVES, Sample, Status, Truth};
+
+/// Trip causes in wire-code order (`trip_code` 1 = `short_circuit` …).
+pub const TRIP_CAUSES: [&str; 6] =
+    ["short_circuit", "overload", "asymmetry", "estop", "undervoltage", "watchdog"];
+
+/// The latest published state of the node, as a gateway serves it.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Image {
+    /// Whether a sample, a truth and a status have all arrived at least once.
+    pub complete: bool,
+    /// Tick of the newest sample.
+    pub tick: u64,
+    /// Measured channels (the transducers), in their units.
+    pub v_n_meas_m_s: f64,
+    pub m_gn_meas_nm: f64,
+    pub m_gp_meas_nm: f64,
+    pub i_meas_a: [f64; DRIVES],
+    /// True (noise-free) channels.
+    pub v_n_m_s: f64,
+    pub m_gn_nm: f64,
+    pub m_gp_nm: f64,
+    pub i_a: [f64; DRIVES],
+    pub w_rad_s: [f64; DRIVES],
+    pub k_z: f64,
+    /// `RunState` code: 0 stopped, 1 starting, 2 running, 3 stopping, 4 tripped, 5 e-stop.
+    pub run_state: u8,
+    pub control_mode: u8,
+    pub operator_command: u32,
+    pub controller_request: u32,
+    pub fault_mask: u32,
+    pub trip_code: [u8; DRIVES],
+    pub contactor: [bool; DRIVES],
+    pub control_voltage: [bool; DRIVES],
+    pub estop_latched: bool,
+    pub breaker_closed: bool,
+    pub controller_alive: bool,
+    pub numerical_fault: bool,
+}
+
+impl Image {
+    pub fn set_sample(&mut self, s: &Sample) {
+        self.tick = s.tick;
+        self.v_n_meas_m_s = s.v_n;
+        self.m_gn_meas_nm = s.m_gn;
+        self.m_gp_meas_nm = s.m_gp;
+        self.i_meas_a = [s.i0, s.i1, s.i2];
+    }
+
+    pub fn set_truth(&mut self, t: &Truth) {
+        self.v_n_m_s = t.v_n;
+        self.m_gn_nm = t.m_gn;
+        self.m_gp_nm = t.m_gp;
+        self.i_a = [t.i0, t.i1, t.i2];
+        self.k_z = t.k_z;
+    }
+
+    pub fn set_status(&mut self, s: &Status) {
+        self.run_state = s.run_state;
+        self.control_mode = s.control_mode;
+        self.operator_command = s.operator_command;
+        self.controller_request = s.controller_request;
+        self.fault_mask = s.fault_mask;
+        self.estop_latched = s.estop == 1;
+        self.breaker_closed = s.breaker_closed == 1;
+        self.controller_alive = s.controller_alive == 1;
+        self.numerical_fault = s.numerical_fault == 1;
+        for (d, x) in s.drives.iter().enumerate() {
+            self.trip_code[d] = x.trip_code;
+            self.contactor[d] = x.contactor == 1;
+            self.control_voltage[d] = x.control_voltage == 1;
+            self.w_rad_s[d] = x.motor_speed_rad_s;
+        }
+    }
+
+    /// Whether any drive has tripped with cause `code` (1-based wire code).
+    pub fn tripped_with(&self, code: u8) -> bool {
+        self.trip_code.contains(&code)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn trip_cause_names_follow_the_wire_codes() {
+        for (i, name) in TRIP_CAUSES.iter().enumerate() {
+            let kind = sim_core::switchgear::TripKind::from_code(i as u8 + 1).expect("a code");
+            assert_eq!(kind.name(), *name);
+        }
+        assert!(sim_core::switchgear::TripKind::from_code(TRIP_CAUSES.len() as u8 + 1).is_none());
+    }
+
+    #[test]
+    fn the_image_takes_each_payload_apart() {
+        let mut im = Image::default();
+        im.set_sample(&Sample { tick: 7, v_n: 1.1, i2: 30.0, ..Default::default() });
+        let mut st = Status { estop: 1, ..Default::default() };
+        st.drives[1].contactor = 1;
+        st.drives[2].trip_code = 6;
+        im.set_status(&st);
+        assert_eq!((im.tick, im.v_n_meas_m_s, im.i_meas_a[2]), (7, 1.1, 30.0));
+        assert!(im.estop_latched && im.contactor[1] && !im.contactor[0]);
+        assert!(im.tripped_with(6) && !im.tripped_with(1));
+    }
+}
