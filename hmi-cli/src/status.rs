@@ -87,10 +87,27 @@ pub fn fetch(instance: &str, timeout: Duration) -> Result<(Status, Option<Sample
     Ok((s, samples.latest()?.or(sample)))
 }
 
+/// The counters of the instance's protocol gateway, when one runs.
+pub fn fetch_gateway(instance: &str) -> Result<Option<GatewayStatus>> {
+    let bus = Bus::open_unchecked(instance)?;
+    let Some(sub) = bus.gateway_status()? else { return Ok(None) };
+    Ok(sub.recv_timeout(Duration::from_millis(300))?)
+}
+
+pub fn gateway_json(g: &GatewayStatus) -> serde_json::Value {
+    serde_json::json!({"protocol": if g.protocol == GATEWAY_MODBUS { "modbus" } else { "unknown" },
+        "port": g.port, "clients": g.clients, "max_clients": g.max_clients, "connections": g.connections,
+        "requests": g.requests, "exceptions": g.exceptions, "dropped": g.dropped, "commands": g.commands,
+        "owner": g.owner, "feeding": g.feeding == 1, "tick": g.tick})
+}
+
 pub fn run(cli: &Cli, timeout: Duration) -> Result<()> {
     let (s, sample) = fetch(&cli.instance, timeout)?;
+    let gateway = fetch_gateway(&cli.instance)?;
     if cli.json {
-        println!("{}", status_json(&cli.instance, &s, sample.as_ref()));
+        let mut v = status_json(&cli.instance, &s, sample.as_ref());
+        v["gateway"] = gateway.as_ref().map_or(serde_json::Value::Null, gateway_json);
+        println!("{v}");
         return Ok(());
     }
     println!(
@@ -156,6 +173,19 @@ pub fn run(cli: &Cli, timeout: Duration) -> Result<()> {
         yes(h.mlock_granted),
         yes(h.affinity_granted)
     );
+    if let Some(g) = gateway {
+        println!(
+            "gateway: modbus on port {}  clients {}/{}  requests {}  exceptions {}  dropped {}  owner {}  watchdog {}",
+            g.port,
+            g.clients,
+            g.max_clients,
+            g.requests,
+            g.exceptions,
+            g.dropped,
+            if g.owner == 0 { "none".to_owned() } else { format!("connection {}", g.owner) },
+            if g.feeding == 1 { "fed" } else { "not fed" }
+        );
+    }
     Ok(())
 }
 
