@@ -85,6 +85,8 @@ class Logic:
         self.last_ns = None
         self.above_since_ns = None
         self.cut_load = False
+        self.start_armed = False
+        self.refused = False
 
     def outputs(self):
         """Per drive: closed (control voltage on and contactor closed)."""
@@ -99,17 +101,24 @@ class Logic:
         latched = run_state in (RUN_TRIPPED, RUN_ESTOP) or estop or any(trips)
         if latched and self.phase != IDLE:
             self.open_all(tick, "latched")
-        # The operator's command is a level: act on its edges.
+        # The operator's command is a level: its edge to "start" arms a start, which is carried
+        # out once nothing is latched (a reset may still be on its way); "stop" opens everything.
         if operator_command != self.operator_level:
             self.operator_level = operator_command
+            self.start_armed = operator_command == OPERATOR_START
             if operator_command == OPERATOR_STOP and self.phase != IDLE:
                 self.open_all(tick, "operator")
-            elif operator_command == OPERATOR_START and self.phase == IDLE:
-                if latched:
-                    self.out({"tick": tick, "action": "start_refused", "reason": "a trip or e-stop is latched"})
-                else:
-                    self.phase, self.aux_since_ns = AUX_ONLY, sim_ns
-                    self.out({"tick": tick, "action": "close_aux"})
+        if self.start_armed and self.phase == IDLE:
+            if latched:
+                if not self.refused:
+                    self.refused = True
+                    self.out({"tick": tick, "action": "start_waiting", "reason": "a trip or e-stop is latched"})
+            else:
+                self.start_armed, self.refused = False, False
+                self.phase, self.aux_since_ns = AUX_ONLY, sim_ns
+                self.out({"tick": tick, "action": "close_aux"})
+        elif self.phase != IDLE:
+            self.start_armed = False
         if self.phase == AUX_ONLY:
             elapsed = sim_ns - self.aux_since_ns
             aux = currents_a[AUX_DRIVE]
@@ -207,6 +216,9 @@ def main(argv=None):
             if w.isError() or h.isError():
                 print(f"error: write refused: {w} {h}", file=sys.stderr)
                 return 1
+            took = time.monotonic() - (next_scan)
+            if took > 0.05:
+                print(f"slow scan: {took*1000:.1f} ms at tick {tick}", file=sys.stderr, flush=True)
             next_scan += period
             time.sleep(max(0.0, next_scan - time.monotonic()))
             if next_scan < time.monotonic() - period:

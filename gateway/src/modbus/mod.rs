@@ -2,6 +2,7 @@
 //! (one [`service::Session`] per connection, behind a [`guard::Guard`]) in front of the bus
 //! thread of [`crate::link`]; the register map is [`map`].
 
+pub mod bare;
 pub mod guard;
 pub mod map;
 mod map_table;

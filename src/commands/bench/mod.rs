@@ -2,6 +2,7 @@
 //! matrix's throughput, each as the median of repeated measurements in this run.
 
 mod bare_pair;
+mod gateway;
 mod node;
 
 use crate::common::CommonArgs;
@@ -26,6 +27,10 @@ pub struct BenchArgs {
     /// Seconds of each node measurement.
     #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..=600))]
     pub node_seconds: u64,
+    /// Only the Modbus gateway: read round trip beside a bare tokio-modbus server, coil write →
+    /// feedback on the bus, and the node's lateness with 32 polling clients.
+    #[arg(long)]
+    pub gateway: bool,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -91,6 +96,37 @@ fn time_matrix(params: &Params) -> (f64, u64) {
 }
 
 pub fn run(common: &CommonArgs, args: &BenchArgs) -> Result<()> {
+    if args.gateway {
+        let g = gateway::compare(&common.config, args.node_seconds)?;
+        if args.json {
+            println!("{g}");
+        } else {
+            let rt = &g["read_round_trip_us"];
+            let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+            println!(
+                "Modbus read of 32 registers, p50/p99: gateway {:.1}/{:.1} µs, bare tokio-modbus {:.1}/{:.1} µs (×{:.2}/×{:.2})",
+                f(&rt["gateway"]["p50"]),
+                f(&rt["gateway"]["p99"]),
+                f(&rt["bare_tokio_modbus"]["p50"]),
+                f(&rt["bare_tokio_modbus"]["p99"]),
+                f(&rt["p50_ratio"]),
+                f(&rt["p99_ratio"])
+            );
+            let c = &g["coil_to_feedback_ticks"];
+            println!(
+                "coil write → switchgear feedback on the bus: p50 {} p99 {} max {} ticks",
+                c["p50"], c["p99"], c["max"]
+            );
+            let l = &g["node_lateness_p99_us"];
+            println!(
+                "node lateness p99: {:.1} µs with no client, {:.1} µs with 32 polling every 10 ms (×{:.2})",
+                f(&l["no_clients"]),
+                f(&l["clients_32_every_10ms"]),
+                f(&l["ratio"])
+            );
+        }
+        return Ok(());
+    }
     let params = common.params()?;
     let steps = 40_000.0 * f64::from(params.substeps_per_tick());
     let runs: Vec<f64> = (0..args.repeat).map(|_| time_s8(&params)).collect();

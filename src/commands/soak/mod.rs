@@ -27,7 +27,8 @@ pub struct SoakArgs {
     /// Wall time of the soak (`60s`, `30m`, `2h`).
     #[arg(long, default_value = "30m")]
     pub duration: String,
-    /// The controller in the loop; `none` runs the node in local control.
+    /// The controller in the loop; `none` runs the node in local control; `modbus` runs the
+    /// Modbus gateway and the example PLC program (examples/plc/scan_loop.py) through it.
     #[arg(long, value_enum, default_value = "rust")]
     pub controller: ControllerArg,
     /// Mean rate of random faults: `1/min`, `6/h`, `0.5/s`; `0` for none.
@@ -55,6 +56,7 @@ pub struct SoakArgs {
 pub enum ControllerArg {
     Rust,
     Python,
+    Modbus,
     None,
 }
 
@@ -112,6 +114,8 @@ struct Plan {
     dir: PathBuf,
     controller: ControllerArg,
     hmi: PathBuf,
+    /// The gateway's port with `--controller modbus`.
+    modbus_port: Option<u16>,
 }
 
 impl Plan {
@@ -129,7 +133,48 @@ impl Plan {
                 a.extend(args);
                 Some(Proc::spawn("controller", &py, &a, &self.dir)?)
             }
+            ControllerArg::Modbus => {
+                let py = PathBuf::from(".venv/bin/python");
+                anyhow::ensure!(py.exists(), ".venv/bin/python not found: run scripts/setup-python.sh first");
+                let port = self.modbus_port.context("the gateway's port")?;
+                let a = vec!["examples/plc/scan_loop.py".to_string(), "--port".into(), port.to_string()];
+                Some(Proc::spawn("controller", &py, &a, &self.dir)?)
+            }
         })
+    }
+
+    /// With `--controller modbus`: `scraper-sim gateway modbus` on a free loopback port, once
+    /// it prints the address it listens on.
+    async fn spawn_gateway(&mut self, watchdog: &str) -> Result<Option<Proc>> {
+        if self.controller != ControllerArg::Modbus {
+            return Ok(None);
+        }
+        let args: Vec<String> = [
+            "gateway",
+            "modbus",
+            "--instance",
+            &self.instance,
+            "--listen",
+            "127.0.0.1:0",
+            "--watchdog",
+            watchdog,
+        ]
+        .map(String::from)
+        .to_vec();
+        let mut gw = Proc::spawn("gateway", &std::env::current_exe()?, &args, &self.dir)?;
+        let t0 = Instant::now();
+        loop {
+            let out = std::fs::read_to_string(&gw.stdout).unwrap_or_default();
+            if let Some(a) = out.split_whitespace().find_map(|w| w.parse::<std::net::SocketAddr>().ok()) {
+                self.modbus_port = Some(a.port());
+                return Ok(Some(gw));
+            }
+            if let Ok(Some(s)) = gw.child.try_wait() {
+                bail!("the gateway exited at start ({s}): {}", gw.stderr_text().trim());
+            }
+            anyhow::ensure!(t0.elapsed() < Duration::from_secs(30), "the gateway did not come up in 30 s");
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
     }
 }
 
@@ -143,11 +188,12 @@ async fn supervise(
 ) -> Result<Report> {
     let tick_ns = params.tick_ns();
     let instance = args.instance.clone().unwrap_or_else(|| format!("soak-{}", std::process::id()));
-    let plan = Plan {
+    let mut plan = Plan {
         instance: instance.clone(),
         dir: args.report.clone(),
         controller: args.controller,
         hmi: procs::sibling("scraper-hmi")?,
+        modbus_port: None,
     };
     let mut report = Report::new(args, &instance, duration_ns, watchdog_ns, tick_ns);
 
@@ -175,6 +221,7 @@ async fn supervise(
     let mut node = Proc::spawn("node", &std::env::current_exe()?, &node_args, &args.report)?;
     let bus = wait_for_node(&instance, &mut node).await?;
     let mut watcher = watch::Watcher::start(&instance, tick_ns)?;
+    let mut gateway = plan.spawn_gateway(&args.watchdog).await?;
     let mut controller = plan.spawn_controller()?;
     let mut hmi = bus.hmi()?;
     // In remote control the watchdog trips the drives until the controller first speaks: wait
@@ -203,6 +250,9 @@ async fn supervise(
             r = async { match controller.as_mut() { Some(c) => c.child.wait().await, None => std::future::pending().await } } => {
                 bail!("the controller exited during the soak ({:?}): {}", r.ok(), controller.as_ref().map(|c| c.stderr_text()).unwrap_or_default().lines().last().unwrap_or(""))
             }
+            r = async { match gateway.as_mut() { Some(g) => g.child.wait().await, None => std::future::pending().await } } => {
+                bail!("the gateway exited during the soak ({:?}): {}", r.ok(), gateway.as_ref().map(|g| g.stderr_text()).unwrap_or_default().lines().last().unwrap_or(""))
+            }
             _ = second.tick() => {}
         }
         let elapsed = t0.elapsed();
@@ -210,6 +260,7 @@ async fn supervise(
         for (name, pid) in [
             ("node", Some(node.pid)),
             ("controller", controller.as_ref().map(|c| c.pid)),
+            ("gateway", gateway.as_ref().map(|g| g.pid)),
             ("soak", Some(std::process::id())),
         ] {
             if let Some((rss_kib, fds)) = pid.and_then(procs::resources) {
@@ -266,6 +317,9 @@ async fn supervise(
     watcher.stop();
     if let Some(c) = controller.as_mut() {
         c.stop(Duration::from_secs(5)).await;
+    }
+    if let Some(g) = gateway.as_mut() {
+        g.stop(Duration::from_secs(5)).await;
     }
     node.stop(Duration::from_secs(10)).await;
     let seen = watcher.seen.lock().expect("watch lock");

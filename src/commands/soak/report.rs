@@ -153,7 +153,7 @@ impl Report {
         }
         self.checks.push(c);
         let warm_up = (0.2 * self.duration_s).max(10.0);
-        for process in ["node", "controller"] {
+        for process in ["node", "controller", "gateway"] {
             let pts: Vec<&ResourcePoint> = self.resources.iter().filter(|r| r.process == process).collect();
             // The controller is restarted by the watchdog check: judge its last life only.
             let pts: Vec<&ResourcePoint> = match process {
