@@ -34,7 +34,7 @@ pub enum Request {
     /// Send these outputs for the next tick, with a new heartbeat.
     Control(Outputs),
     /// Send an operator request; the reply goes back on the oneshot.
-    Operator(HmiRequest, tokio::sync::oneshot::Sender<HmiOutcome>),
+    Operator(Box<HmiRequest>, tokio::sync::oneshot::Sender<HmiOutcome>),
 }
 
 /// Counters of the protocol side, published on the bus.
@@ -226,7 +226,7 @@ impl Ports {
                 }
             }
             Request::Operator(req, reply) => {
-                let outcome = self.hmi.request(req, HMI_TIMEOUT).map_err(|e| e.to_string());
+                let outcome = self.hmi.request(*req, HMI_TIMEOUT).map_err(|e| e.to_string());
                 let _ = reply.send(outcome);
             }
         }

@@ -130,7 +130,7 @@ impl<S> Guard<S> {
 
     /// Rewrites the function code of answers to rewritten requests (0x80 | BAD_COIL_FC → 0x85).
     fn fix_outgoing(&mut self) {
-        while self.out.len() - self.out_parsed >= MBAP_LEN + 1 {
+        while self.out.len() - self.out_parsed > MBAP_LEN {
             let f = &mut self.out[self.out_parsed..];
             let total = MBAP_LEN - 1 + usize::from(u16::from_be_bytes([f[4], f[5]]));
             let txid = u16::from_be_bytes([f[0], f[1]]);

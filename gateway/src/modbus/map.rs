@@ -198,7 +198,9 @@ pub fn table_end(table: Table) -> u16 {
 
 /// The entry covering `address` of `table`, and which of its words it is.
 pub fn lookup(table: Table, address: u16) -> Option<(&'static Entry, u16)> {
-    static INDEX: LazyLock<Vec<Vec<Option<(usize, u16)>>>> = LazyLock::new(|| {
+    /// Per table, per address: the entry's index and the word within it.
+    type Index = Vec<Vec<Option<(usize, u16)>>>;
+    static INDEX: LazyLock<Index> = LazyLock::new(|| {
         Table::ALL
             .iter()
             .map(|t| {

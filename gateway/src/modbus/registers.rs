@@ -54,7 +54,7 @@ pub enum Effect {
     /// Send the outputs (feeds the watchdog).
     Control(Outputs),
     /// An operator request; the node's refusal turns into exception 03.
-    Operator(HmiRequest),
+    Operator(Box<HmiRequest>),
 }
 
 /// Everything a read may need besides the core.
@@ -185,7 +185,7 @@ pub fn write_coils(
     let mut effects = Vec::new();
     // E-stop from anyone, before any ownership check.
     if points.iter().any(|(p, v)| *p == Point::Estop && *v) && core.authority.estop_allowed(peer) {
-        effects.push(Effect::Operator(op(HMI_ESTOP)));
+        effects.push(Effect::Operator(Box::new(op(HMI_ESTOP))));
     }
     if points.iter().any(|(p, _)| *p != Point::Estop) {
         core.authority.claim(peer, now_ns).map_err(busy)?;
@@ -195,9 +195,9 @@ pub fn write_coils(
         match p {
             Point::OutControlVoltage(d) => core.outputs.control_voltage[d] = v,
             Point::OutContactor(d) => core.outputs.contactor[d] = v,
-            Point::Reset if v => effects.push(Effect::Operator(op(HMI_RESET))),
-            Point::Start if v => effects.push(Effect::Operator(op(HMI_START))),
-            Point::Stop if v => effects.push(Effect::Operator(op(HMI_STOP))),
+            Point::Reset if v => effects.push(Effect::Operator(Box::new(op(HMI_RESET)))),
+            Point::Start if v => effects.push(Effect::Operator(Box::new(op(HMI_START)))),
+            Point::Stop if v => effects.push(Effect::Operator(Box::new(op(HMI_STOP)))),
             _ => {}
         }
     }
@@ -252,7 +252,7 @@ pub fn write_registers(
                 let mut r = op(HMI_SET_LOAD);
                 r.f64_args[0] = f64::from(v) / 1000.0;
                 r.u64_args[0] = u64::from(core.k_z_ramp_ms) * 1_000_000;
-                effects.push(Effect::Operator(r));
+                effects.push(Effect::Operator(Box::new(r)));
             }
             Point::KzRampMs => core.k_z_ramp_ms = v,
             Point::FaultId => core.fault_id = v,
@@ -265,7 +265,7 @@ pub fn write_registers(
                 };
                 core.fault_magnitude = f32::from_bits(bits);
             }
-            Point::FaultCommand => effects.push(Effect::Operator(fault_request(core, v)?)),
+            Point::FaultCommand => effects.push(Effect::Operator(Box::new(fault_request(core, v)?))),
             _ => return Err(ExceptionCode::IllegalDataAddress),
         }
     }

@@ -139,7 +139,7 @@ impl Session {
                 Effect::Control(o) => {
                     let _ = ctx.tx.try_send(BusRequest::Control(o));
                 }
-                Effect::Operator(r) => operator.push(r),
+                Effect::Operator(r) => operator.push(*r),
             }
         }
         ctx.refresh_owner();
@@ -150,7 +150,9 @@ impl Session {
 async fn await_operator(ctx: Arc<Ctx>, reqs: Vec<bus::wire::HmiRequest>, response: Response) -> Answer {
     for r in reqs {
         let (tx, rx) = tokio::sync::oneshot::channel();
-        ctx.tx.try_send(BusRequest::Operator(r, tx)).map_err(|_| ExceptionCode::ServerDeviceFailure)?;
+        ctx.tx
+            .try_send(BusRequest::Operator(Box::new(r), tx))
+            .map_err(|_| ExceptionCode::ServerDeviceFailure)?;
         match rx.await {
             Ok(Ok(reply)) if reply.accepted == 1 => {}
             Ok(Ok(_)) => return Err(ExceptionCode::IllegalDataValue),
