@@ -32,6 +32,10 @@ use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFac
 use std::fmt::Debug;
 use std::time::{Duration, Instant};
 
+#[path = "client/gateway.rs"]
+mod gateway;
+pub use gateway::GatewaySender;
+
 /// A connection to one instance's services.
 pub struct Bus {
     node: Node<ipc::Service>,
@@ -186,57 +190,6 @@ impl Bus {
             instance: self.instance.clone(),
             config: self.config.clone(),
         })
-    }
-}
-
-impl Bus {
-    /// The publisher of a gateway's counters on `scraper/<instance>/gateway` (history 1),
-    /// creating the service when it does not exist yet. One gateway per instance publishes.
-    pub fn gateway_publisher(&self) -> Result<GatewaySender, BusError> {
-        let leaf = Leaf::Gateway;
-        let name = services::service_name(&self.instance, leaf)?;
-        let service = self
-            .node
-            .service_builder(&name)
-            .publish_subscribe::<GatewayStatus>()
-            .max_publishers(2)
-            .max_subscribers(capacity::GATEWAY_SUBSCRIBERS)
-            .subscriber_max_buffer_size(4)
-            .history_size(1)
-            .subscriber_max_borrowed_samples(capacity::BORROWED)
-            .enable_safe_overflow(true)
-            .max_nodes(capacity::NODES)
-            .open_or_create_with_attributes(&services::wire_attributes())
-            .map_err(|e| services::open_failure(&self.config, &self.instance, leaf, format!("{e:?}")))?;
-        let publisher = service.publisher_builder().max_loaned_samples(2).create().map_err(|e| {
-            BusError::iceoryx(format!("cannot publish on scraper/{}/gateway", self.instance), e)
-        })?;
-        Ok(GatewaySender { publisher, _service: service })
-    }
-
-    /// A subscription to the gateway's counters; `Ok(None)` when no gateway has created the
-    /// service on this instance.
-    pub fn gateway_status(&self) -> Result<Option<Subscription<GatewayStatus>>, BusError> {
-        match self.subscribe(Leaf::Gateway, 4, 4) {
-            Ok(s) => Ok(Some(s)),
-            Err(BusError::NoNode { .. }) => Ok(None),
-            Err(e) => Err(e),
-        }
-    }
-}
-
-/// Publishes a gateway's [`GatewayStatus`].
-pub struct GatewaySender {
-    publisher: Publisher<ipc::Service, GatewayStatus, ()>,
-    _service: PubSubFactory<ipc::Service, GatewayStatus, ()>,
-}
-
-impl GatewaySender {
-    pub fn send(&self, s: GatewayStatus) -> Result<(), BusError> {
-        self.publisher
-            .send_copy(s)
-            .map(|_| ())
-            .map_err(|e| BusError::iceoryx("cannot send the gateway status", e))
     }
 }
 
