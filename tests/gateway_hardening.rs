@@ -138,6 +138,10 @@ fn fault_injection_needs_allow_faults_and_a_known_fault() {
     assert!(c.call(&p).is_ok(), "the magnitude is stored");
     assert_eq!(c.write_register(addr("fault_command"), 1), Err(ILLEGAL_VALUE), "refused by the node");
     assert_eq!(c.write_register(addr("fault_command"), 2), Ok(()));
+    // SIGTERM ends the gateway cleanly, with a client still connected.
+    let mut gw = gw;
+    gw.process.signal("-TERM");
+    assert!(gw.process.wait_exit().success(), "{}", gw.process.stderr());
     node.interrupt();
     assert!(node.finish().status.success());
 }
