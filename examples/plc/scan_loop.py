@@ -17,6 +17,9 @@ Timers run on the node's sim time (tick × 1 ms), read from the ``tick`` registe
 the gateway's register map (``scraper-sim gateway modbus --print-map``; docs/modbus.md);
 ``--print-addresses`` prints the ones used here, and a test checks them against the map.
 
+A scan that starts more than 50 ms late is reported on stderr (a PLC stalled for longer than the
+node's watchdog, 100 ms by default, trips the drives).
+
 Exit codes: 0 after SIGINT/SIGTERM (everything opened first), 2 bad usage, 1 the gateway is
 unreachable or gone.
 """
@@ -218,7 +221,7 @@ def main(argv=None):
                 return 1
             took = time.monotonic() - (next_scan)
             if took > 0.05:
-                print(f"slow scan: {took*1000:.1f} ms at tick {tick}", file=sys.stderr, flush=True)
+                print(f"late scan: {took * 1000:.1f} ms behind at tick {tick}", file=sys.stderr, flush=True)
             next_scan += period
             time.sleep(max(0.0, next_scan - time.monotonic()))
             if next_scan < time.monotonic() - period:
