@@ -31,6 +31,10 @@ use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFac
 use std::fmt::Debug;
 use std::time::{Duration, Instant};
 
+#[path = "client/gateway.rs"]
+mod gateway;
+pub use gateway::GatewaySender;
+
 /// A connection to one instance's services.
 pub struct Bus {
     node: Node<ipc::Service>,

@@ -45,6 +45,8 @@ pub mod capacity {
     pub const TICK_LISTENERS: usize = 32;
     /// Nodes that may open one service.
     pub const NODES: usize = 64;
+    /// Subscribers of a gateway's counters (HMIs, tests).
+    pub const GATEWAY_SUBSCRIBERS: usize = 16;
     /// Samples a subscriber may hold at once.
     pub const BORROWED: usize = 4;
 }
@@ -59,6 +61,8 @@ pub enum Leaf {
     Hmi,
     Events,
     Tick,
+    /// A protocol gateway's counters ([`crate::wire::GatewayStatus`]).
+    Gateway,
 }
 
 impl Leaf {
@@ -71,6 +75,7 @@ impl Leaf {
             Self::Hmi => "hmi",
             Self::Events => "events",
             Self::Tick => "tick",
+            Self::Gateway => "gateway",
         }
     }
 
