@@ -124,6 +124,14 @@ pub struct Truth {
     /// Largest and smallest chain spring force over the loop, N.
     pub f_max_n: f64,
     pub f_min_n: f64,
+    /// Electromagnetic torque of motors 0, 1, 2, N·m.
+    pub me0_nm: f64,
+    pub me1_nm: f64,
+    pub me2_nm: f64,
+    /// Rotor speed of motors 0, 1, 2, rad/s.
+    pub w0_rad_s: f64,
+    pub w1_rad_s: f64,
+    pub w2_rad_s: f64,
     /// Kinds active at this sample's time (bit = `FaultKind::index`).
     pub fault_mask: u32,
     /// Slots in use in `faults`.

@@ -141,7 +141,7 @@ class FaultLabel(ctypes.Structure):
 
 
 class Truth(ctypes.Structure):
-    """The noise-free channels, the spring forces (N) and the fault labels, once per tick."""
+    """The noise-free channels, the spring forces (N), motor torques (N·m) and speeds (rad/s), and the fault labels, once per tick."""
 
     _fields_ = [
         ("tick", ctypes.c_uint64),
@@ -155,6 +155,12 @@ class Truth(ctypes.Structure):
         ("k_z", ctypes.c_double),
         ("f_max_n", ctypes.c_double),
         ("f_min_n", ctypes.c_double),
+        ("me0_nm", ctypes.c_double),
+        ("me1_nm", ctypes.c_double),
+        ("me2_nm", ctypes.c_double),
+        ("w0_rad_s", ctypes.c_double),
+        ("w1_rad_s", ctypes.c_double),
+        ("w2_rad_s", ctypes.c_double),
         ("fault_mask", ctypes.c_uint32),
         ("fault_count", ctypes.c_uint32),
         ("faults", FaultLabel * FAULT_SLOTS),

@@ -27,6 +27,9 @@ pub struct Image {
     pub m_gp_nm: f64,
     pub i_a: [f64; DRIVES],
     pub w_rad_s: [f64; DRIVES],
+    pub me_nm: [f64; DRIVES],
+    pub f_max_n: f64,
+    pub f_min_n: f64,
     pub k_z: f64,
     /// `RunState` code: 0 stopped, 1 starting, 2 running, 3 stopping, 4 tripped, 5 e-stop.
     pub run_state: u8,
@@ -46,17 +49,21 @@ pub struct Image {
 impl Image {
     pub fn set_sample(&mut self, s: &Sample) {
         self.tick = s.tick;
-        self.v_n_meas_m_s = s.v_n;
-        self.m_gn_meas_nm = s.m_gn;
-        self.m_gp_meas_nm = s.m_gp;
-        self.i_meas_a = [s.i0, s.i1, s.i2];
+        self.v_n_meas_m_s = s.v_n_m_s;
+        self.m_gn_meas_nm = s.m_gn_nm;
+        self.m_gp_meas_nm = s.m_gp_nm;
+        self.i_meas_a = [s.i0_a, s.i1_a, s.i2_a];
     }
 
     pub fn set_truth(&mut self, t: &Truth) {
-        self.v_n_m_s = t.v_n;
-        self.m_gn_nm = t.m_gn;
-        self.m_gp_nm = t.m_gp;
-        self.i_a = [t.i0, t.i1, t.i2];
+        self.v_n_m_s = t.v_n_m_s;
+        self.m_gn_nm = t.m_gn_nm;
+        self.m_gp_nm = t.m_gp_nm;
+        self.i_a = [t.i0_a, t.i1_a, t.i2_a];
+        self.me_nm = [t.me0_nm, t.me1_nm, t.me2_nm];
+        self.w_rad_s = [t.w0_rad_s, t.w1_rad_s, t.w2_rad_s];
+        self.f_max_n = t.f_max_n;
+        self.f_min_n = t.f_min_n;
         self.k_z = t.k_z;
     }
 
@@ -74,7 +81,6 @@ impl Image {
             self.trip_code[d] = x.trip_code;
             self.contactor[d] = x.contactor == 1;
             self.control_voltage[d] = x.control_voltage == 1;
-            self.w_rad_s[d] = x.motor_speed_rad_s;
         }
     }
 
@@ -100,7 +106,7 @@ mod tests {
     #[test]
     fn the_image_takes_each_payload_apart() {
         let mut im = Image::default();
-        im.set_sample(&Sample { tick: 7, v_n: 1.1, i2: 30.0, ..Default::default() });
+        im.set_sample(&Sample { tick: 7, v_n_m_s: 1.1, i2_a: 30.0, ..Default::default() });
         let mut st = Status { estop: 1, ..Default::default() };
         st.drives[1].contactor = 1;
         st.drives[2].trip_code = 6;

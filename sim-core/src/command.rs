@@ -7,7 +7,7 @@ use crate::plant::DRIVES;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
-/// Who drives the contactors (DESIGN.md "Control authority").
+/// Who drives the contactors (docs/architecture.md "Control authority").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ControlMode {
     /// The built-in sequencer obeys the operator's start/stop.

@@ -1,4 +1,4 @@
-//! Steady-state per-phase equivalent circuit of the induction motor (MODEL.md §3) and the data
+//! Steady-state per-phase equivalent circuit of the induction motor (docs/model.md §3) and the data
 //! sheet that `scraper-sim motor` prints beside the paper's Table 3.
 //!
 //! Circuit at slip s, reactances X = ω·L at the supply frequency:
@@ -39,7 +39,7 @@ pub const TABLE3_LOCKED_ROTOR_TORQUE_NM: f64 = 2829.0;
 pub const TABLE3_LOCKED_ROTOR_CURRENT_A: f64 = 1983.0;
 
 /// Upper slip of the breakdown search: the breakdown torque is the first local maximum of T(s)
-/// below this slip, coming from synchronous speed (MODEL.md §3).
+/// below this slip, coming from synchronous speed (docs/model.md §3).
 pub const BREAKDOWN_SLIP_LIMIT: f64 = 0.2;
 
 /// Number of slip intervals of the coarse breakdown scan over (0, 1].
@@ -259,7 +259,7 @@ mod tests {
         assert!(dev.abs() <= rel, "{what}: {got} vs {want} ({:+.3} %)", 100.0 * dev);
     }
 
-    /// MODEL.md §3's "this set" column, to 1 %.
+    /// docs/model.md §3's "this set" column, to 1 %.
     #[test]
     fn default_motor_reproduces_model_md_checks() {
         let p = Params::joy_bls();
@@ -325,7 +325,7 @@ mod tests {
         )
         .expect("the paper preset is valid");
         let ds = data_sheet(&p.motor, &p.supply);
-        // MODEL.md §3: about 85 N·m at the rated slip.
+        // docs/model.md §3: about 85 N·m at the rated slip.
         assert_within("paper rated torque", ds.rated.torque_nm, 85.0, 0.01);
         assert_eq!(ds.rated.cage_currents_a[1], 0.0);
         assert!(!ds.breakdown_below_slip_limit);

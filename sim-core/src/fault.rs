@@ -1,4 +1,4 @@
-//! Faults as data (MODEL.md §12, paper Table 5, plus the phase faults of §2).
+//! Faults as data (docs/model.md §13, paper Table 5, plus the phase faults of §2).
 
 use crate::Error;
 use crate::profile::Activation;

@@ -1,4 +1,4 @@
-//! The command-line grammar shared by every tool (DESIGN.md): durations `40s`, `250ms`, `30m`,
+//! The command-line grammar shared by every tool (docs/architecture.md): durations `40s`, `250ms`, `30m`,
 //! `1h` (a bare number is seconds), seed lists `1..3` (inclusive) or `1,5,9`.
 
 use crate::Error;

@@ -1,7 +1,7 @@
 //! # sim-core: the scraper conveyor plant and its PLC logic
 //!
 //! A pure library: no I/O, no clocks, no threads. [`Simulation::step`] advances one control tick
-//! (1 ms by default) with fixed RK4 substeps (0.5 ms) of the plant of MODEL.md: three drives
+//! (1 ms by default) with fixed RK4 substeps (0.5 ms) of the plant of docs/model.md: three drives
 //! (supply, double-cage induction motor, fluid coupling, shaft, gearbox) on an elastic chain
 //! loop, with the switchgear and protections of §10 and the transducers of §9.
 //!

@@ -1,4 +1,4 @@
-//! One-cycle sliding RMS of a phase current (MODEL.md §10): the mean of i² over the last supply
+//! One-cycle sliding RMS of a phase current (docs/model.md §10): the mean of i² over the last supply
 //! cycle of substep samples, from t = 0 on (zeros before). The running sum is recomputed exactly
 //! each time the window wraps, so rounding never accumulates over hours.
 

@@ -19,7 +19,7 @@ pub struct Scenario {
     pub off_s: Option<f64>,
 }
 
-/// Table 4 (MODEL.md §11). Each runs 40 s.
+/// Table 4 (docs/model.md §12). Each runs 40 s.
 pub const SCENARIOS: [Scenario; 8] = [
     Scenario {
         id: "S1",

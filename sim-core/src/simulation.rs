@@ -52,7 +52,7 @@ pub struct Simulation {
 }
 
 impl Simulation {
-    /// A conveyor at rest at t = 0 (MODEL.md §1). `params` must be validated.
+    /// A conveyor at rest at t = 0 (docs/model.md §1). `params` must be validated.
     pub fn new(params: Params, seed: u64) -> Self {
         let plant = Plant::new(&params);
         let n = plant.state_len();
@@ -260,7 +260,7 @@ impl Simulation {
     /// One RK4 substep from `t_ns`, then protections and sampling at its end.
     fn substep(&mut self, t_ns: u64) {
         let (drive_on, axes) = self.conduction(t_ns);
-        // An axis that has just stopped conducting: i_s = 0, so ψ_s follows the rotor (MODEL.md §3).
+        // An axis that has just stopped conducting: i_s = 0, so ψ_s follows the rotor (docs/model.md §3).
         for d in 0..DRIVES {
             for axis in 0..2 {
                 if self.state.conducted[d][axis] && !axes[d][axis] {
@@ -581,7 +581,7 @@ impl Simulation {
         self.state.control_mode = mode;
     }
 
-    /// Clears the latches if no cause persists (MODEL.md §10); refuses naming the first that does.
+    /// Clears the latches if no cause persists (docs/model.md §10); refuses naming the first that does.
     fn reset(&mut self, now: u64) -> Result<(), Refusal> {
         let p = &self.params;
         let low = p.breaker.undervoltage_ratio * p.supply.line_voltage_v;
@@ -632,7 +632,7 @@ impl Simulation {
         Ok(())
     }
 
-    /// Total motion resistance Σ W_j now (N), for the hand check of MODEL.md §13.
+    /// Total motion resistance Σ W_j now (N), for the hand check of docs/model.md §11.
     pub fn total_resistance_n(&self) -> f64 {
         let st = self.stage_at(self.now_ns(), self.state.conducted);
         self.plant.chain.total_resistance(&self.state.x[Plant::chain_offset()..], &st)

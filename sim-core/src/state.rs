@@ -1,5 +1,5 @@
 //! The complete mutable state of a simulation: everything a bit-identical continuation needs
-//! (DESIGN.md "Recording and replay": RMS windows, thermal images, timers, RNG positions, held
+//! (docs/architecture.md "Recording and replay": RMS windows, thermal images, timers, RNG positions, held
 //! samples, sequencer and fault state). Serialisable for snapshots.
 
 use crate::command::{ControlFrame, ControlMode};

@@ -1,4 +1,4 @@
-//! Transducers (MODEL.md §9): y = Q(clamp(x + σ_e·z)) at each sampling instant, held in between.
+//! Transducers (docs/model.md §9): y = Q(clamp(x + σ_e·z)) at each sampling instant, held in between.
 //!
 //! Each channel draws from its own ChaCha8 stream keyed by (run seed, channel id) alone, one
 //! normal draw per sampling instant, so that healthy and faulty runs of one seed see the same z.
@@ -34,7 +34,7 @@ pub struct ChannelSpec {
     pub max: f64,
 }
 
-/// The channel specs of a parameter set (MODEL.md §9's table).
+/// The channel specs of a parameter set (docs/model.md §9's table).
 pub fn channel_specs(p: &Params) -> [ChannelSpec; CHANNELS] {
     let m_n = p.motor.rated_torque_nm;
     let tq = p.gearbox.ratio * p.gearbox.efficiency * m_n;

@@ -1,5 +1,5 @@
 //! Determinism: the same params, seed and commands give bit-identical outputs and state; the seed
-//! reaches only the transducer noise (MODEL.md §9, §13).
+//! reaches only the transducer noise (docs/model.md §9, §11).
 
 // Channels and drives are indexed in parallel arrays, as in the model.
 #![allow(clippy::needless_range_loop)]

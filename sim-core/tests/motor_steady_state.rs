@@ -1,5 +1,5 @@
 //! The dynamic flux model of `plant::motor`, held at a fixed slip on the balanced supply, settles
-//! to the torque and current of the steady-state equivalent circuit (MODEL.md §3).
+//! to the torque and current of the steady-state equivalent circuit (docs/model.md §3).
 
 use sim_core::Params;
 use sim_core::equivalent_circuit::{self, OperatingPoint};
@@ -111,7 +111,7 @@ fn check_settles_to_circuit(params: &Params, slip: f64) -> (Measured, OperatingP
 fn double_cage_settles_to_equivalent_circuit_at_rated_slip() {
     let params = Params::joy_bls();
     let (m, _) = check_settles_to_circuit(&params, 0.01);
-    // And both agree with MODEL.md's check (1290 N·m, 269 A) to 1 %.
+    // And both agree with docs/model.md's check (1290 N·m, 269 A) to 1 %.
     assert_within("rated torque", m.torque_nm, 1290.0, 0.01);
     assert_within("rated current", m.current_a, 269.0, 0.01);
 }
@@ -127,7 +127,7 @@ fn paper_single_cage_settles_to_equivalent_circuit() {
     let params = sim_core::params::load_params(path, &[]).expect("paper preset loads");
     assert_eq!(params.motor.rotor_cages, 1);
     let (m, c) = check_settles_to_circuit(&params, params.motor.rated_slip);
-    // MODEL.md §3: Table 3's printed values give only about 85 N·m at the rated slip.
+    // docs/model.md §3: Table 3's printed values give only about 85 N·m at the rated slip.
     assert_within("paper rated torque", m.torque_nm, 85.0, 0.10);
     assert_within("paper rated torque (circuit)", c.torque_nm, 85.0, 0.10);
 }

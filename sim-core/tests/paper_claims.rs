@@ -1,4 +1,4 @@
-//! The paper's qualitative claims about scenarios (Table 4) and faults (Table 5), as MODEL.md
+//! The paper's qualitative claims about scenarios (Table 4) and faults (Table 5), as docs/model.md
 //! §11–12 state them.
 
 // Channels and drives are indexed in parallel arrays, as in the model.

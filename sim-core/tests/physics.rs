@@ -1,4 +1,4 @@
-//! Physics acceptance (MODEL.md §13): the steady-state force balance of the whole plant, and
+//! Physics acceptance (docs/model.md §11): the steady-state force balance of the whole plant, and
 //! fourth-order convergence of the fixed-step RK4.
 
 // Channels and drives are indexed in parallel arrays, as in the model.
@@ -152,7 +152,7 @@ fn convergence(name: &str, run: impl Fn(u32) -> Vec<f64>) -> [f64; 2] {
         "{name}: err(500 µs) = {:.3e}, err(250 µs) = {:.3e}, err(125 µs) = {:.3e}; ratios {:.2}, {:.2}",
         errs[0], errs[1], errs[2], ratios[0], ratios[1]
     );
-    // Asymptotic regime, not a blown-up or spuriously settled run (MODEL.md §13).
+    // Asymptotic regime, not a blown-up or spuriously settled run (docs/model.md §11).
     assert!(errs[0] < 1e-3 && errs[2] > 0.0, "{name}: errors {errs:?}");
     for r in ratios {
         assert!((10.0..=22.0).contains(&r), "{name}: err(h)/err(h/2) = {r:.2}, want ≈ 16");

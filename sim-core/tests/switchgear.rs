@@ -1,4 +1,4 @@
-//! Switchgear and protections (MODEL.md §10): no nuisance trips in the paper's runs, the overload
+//! Switchgear and protections (docs/model.md §10): no nuisance trips in the paper's runs, the overload
 //! (definite-time and thermal), asymmetry on a lost phase, the e-stop, reset and the trip record.
 
 // Channels and drives are indexed in parallel arrays, as in the model.
@@ -65,7 +65,7 @@ fn no_trip_in_any_paper_run() {
     );
     for r in &runs {
         assert!(r.peak_a < I_ZN, "{}: peak {} A", r.id, r.peak_a);
-        // The peak is the direct-on-line start (switch-on at 1 s), near MODEL.md's ≈ 1960 A.
+        // The peak is the direct-on-line start (switch-on at 1 s), near docs/model.md's ≈ 1960 A.
         assert!(
             (1.0..1.2).contains(&r.peak_t_s) && r.peak_a > 1800.0,
             "{}: peak {} A at {} s",

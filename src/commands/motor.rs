@@ -1,5 +1,5 @@
 //! `scraper-sim motor`: the motor's steady-state data sheet from its equivalent circuit
-//! (MODEL.md §3), beside the paper's Table 3, as a table or as JSON.
+//! (docs/model.md §3), beside the paper's Table 3, as a table or as JSON.
 
 use crate::common::CommonArgs;
 use anyhow::Result;
@@ -109,7 +109,7 @@ fn table(ds: &DataSheet) -> String {
     let table3_power_kw = ec::TABLE3_RATED_TORQUE_NM * ec::TABLE3_RATED_SPEED_RPM * PI / 30.0 / 1e3;
     out += &format!(
         "¹ Table 3's {} N·m at {} rpm is {:.0} kW, not its printed {:.0} kW: the electrical data \
-         describe a 200 kW machine (MODEL.md §3).\n",
+         describe a 200 kW machine (docs/model.md §3).\n",
         ec::TABLE3_RATED_TORQUE_NM,
         ec::TABLE3_RATED_SPEED_RPM,
         table3_power_kw,

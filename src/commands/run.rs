@@ -1,4 +1,4 @@
-//! `scraper-sim run`: the real-time node on the iceoryx2 bus (DESIGN.md "Bus contract", "Time",
+//! `scraper-sim run`: the real-time node on the iceoryx2 bus (docs/architecture.md "Bus contract", "Time",
 //! "Recording and replay"). Prints how the real-time requests went on start (stderr) and the
 //! loop health on exit (stdout, or JSON with `--json`).
 //!

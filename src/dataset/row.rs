@@ -6,7 +6,7 @@ use sim_core::fault;
 use sim_core::transducers::{CHANNELS, Channel, ChannelSpec};
 use std::io::{self, Write};
 
-/// The header, in column order (MODEL.md §11 row timing; `*_meas` transducer outputs, `*_norm`
+/// The header, in column order (docs/model.md §12 row timing; `*_meas` transducer outputs, `*_norm`
 /// measured ÷ the channel's reference).
 pub const HEADER: &str = "t_s,k_z,v_n_m_s,m_gn_nm,m_gp_nm,me0_nm,me1_nm,me2_nm,i0_a,i1_a,i2_a,\
 w0_rad_s,w1_rad_s,w2_rad_s,f_max_n,f_min_n,v_n_meas_m_s,m_gn_meas_nm,m_gp_meas_nm,i0_meas_a,\

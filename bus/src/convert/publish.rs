@@ -65,6 +65,12 @@ pub fn truth(o: &Outputs, faults: &FaultTable, tick_ns: u64) -> Truth {
         k_z: o.k_z,
         f_max_n: o.spring_force_max_n,
         f_min_n: o.spring_force_min_n,
+        me0_nm: o.motor_torque_nm[0],
+        me1_nm: o.motor_torque_nm[1],
+        me2_nm: o.motor_torque_nm[2],
+        w0_rad_s: o.motor_speed_rad_s[0],
+        w1_rad_s: o.motor_speed_rad_s[1],
+        w2_rad_s: o.motor_speed_rad_s[2],
         fault_mask: u32::from(o.fault_mask),
         ..Default::default()
     };

@@ -68,12 +68,14 @@ fn fault_label() -> TypeLayout {
 }
 
 fn truth() -> TypeLayout {
-    layout!(Truth, 992, 8, {
+    layout!(Truth, 1040, 8, {
         tick: "u64" @ 0, sim_time_ns: "u64" @ 8,
         m_gn_nm: "f64" @ 16, m_gp_nm: "f64" @ 24, v_n_m_s: "f64" @ 32,
         i0_a: "f64" @ 40, i1_a: "f64" @ 48, i2_a: "f64" @ 56,
         k_z: "f64" @ 64, f_max_n: "f64" @ 72, f_min_n: "f64" @ 80,
-        fault_mask: "u32" @ 88, fault_count: "u32" @ 92, faults: "FaultLabel[16]" @ 96,
+        me0_nm: "f64" @ 88, me1_nm: "f64" @ 96, me2_nm: "f64" @ 104,
+        w0_rad_s: "f64" @ 112, w1_rad_s: "f64" @ 120, w2_rad_s: "f64" @ 128,
+        fault_mask: "u32" @ 136, fault_count: "u32" @ 140, faults: "FaultLabel[16]" @ 144,
     })
 }
 

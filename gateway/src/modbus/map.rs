@@ -136,7 +136,7 @@ macro_rules! ch {
 }
 
 /// Every analogue channel, measured first, then true.
-pub static CHANNELS: [Channel; 16] = [
+pub static CHANNELS: [Channel; 21] = [
     ch!("v_n_meas_m_s", "m/s", 0.001, "chain speed at the head sprocket, measured", |i| i.v_n_meas_m_s),
     ch!("m_gn_meas_nm", "N·m", 10.0, "head sprocket torque, measured", |i| i.m_gn_meas_nm),
     ch!("m_gp_meas_nm", "N·m", 10.0, "tail sprocket torque, measured", |i| i.m_gp_meas_nm),
@@ -152,6 +152,11 @@ pub static CHANNELS: [Channel; 16] = [
     ch!("w0_rad_s", "rad/s", 0.01, "motor speed of drive 0", |i| i.w_rad_s[0]),
     ch!("w1_rad_s", "rad/s", 0.01, "motor speed of drive 1", |i| i.w_rad_s[1]),
     ch!("w2_rad_s", "rad/s", 0.01, "motor speed of drive 2", |i| i.w_rad_s[2]),
+    ch!("me0_nm", "N·m", 1.0, "electromagnetic torque of motor 0", |i| i.me_nm[0]),
+    ch!("me1_nm", "N·m", 1.0, "electromagnetic torque of motor 1", |i| i.me_nm[1]),
+    ch!("me2_nm", "N·m", 1.0, "electromagnetic torque of motor 2", |i| i.me_nm[2]),
+    ch!("f_max_n", "N", 100.0, "largest chain segment force", |i| i.f_max_n),
+    ch!("f_min_n", "N", 100.0, "smallest chain segment force (negative: the linear chain pushes)", |i| i.f_min_n),
     ch!("k_z", "1", 0.001, "loading coefficient k_z in force", |i| i.k_z),
 ];
 

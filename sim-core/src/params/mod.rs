@@ -1,6 +1,6 @@
 //! Plant parameters: every field carries its unit in its name (SI throughout).
 //!
-//! A parameter set is read from TOML (`configs/joy-bls.toml` is the default, MODEL.md's corrected
+//! A parameter set is read from TOML (`configs/joy-bls.toml` is the default, docs/model.md's corrected
 //! set). Loading rejects unknown and missing fields, and [`Params::validate`] rejects non-finite and
 //! out-of-range values, each with one error naming the field, the value and what is allowed.
 
@@ -30,7 +30,7 @@ pub struct Params {
     pub sequencer: Sequencer,
 }
 
-/// Three-phase supply of the face (MODEL.md §2).
+/// Three-phase supply of the face (docs/model.md §2).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Supply {
@@ -42,7 +42,7 @@ pub struct Supply {
     pub phase_angle_rad: f64,
 }
 
-/// Induction motor, double-cage (or single-cage) rotor in the stationary α-β frame (MODEL.md §3).
+/// Induction motor, double-cage (or single-cage) rotor in the stationary α-β frame (docs/model.md §3).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Motor {
@@ -72,7 +72,7 @@ pub struct Motor {
     pub rated_slip: f64,
 }
 
-/// Hydrodynamic fluid coupling (MODEL.md §4).
+/// Hydrodynamic fluid coupling (docs/model.md §4).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Coupling {
@@ -93,7 +93,7 @@ pub struct Coupling {
     pub fill_speed_threshold_rad_s: f64,
 }
 
-/// Torsional shaft between turbine and gearbox input (MODEL.md §5).
+/// Torsional shaft between turbine and gearbox input (docs/model.md §5).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Shaft {
@@ -101,7 +101,7 @@ pub struct Shaft {
     pub damping_nm_s_per_rad: f64,
 }
 
-/// Gearbox and sprocket (MODEL.md §5).
+/// Gearbox and sprocket (docs/model.md §5).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Gearbox {
@@ -115,7 +115,7 @@ pub struct Gearbox {
     pub sprocket_inertia_kg_m2: f64,
 }
 
-/// Elastic chain loop of 2N nodes (MODEL.md §6–7).
+/// Elastic chain loop of 2N nodes (docs/model.md §6–7).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Chain {
@@ -136,7 +136,7 @@ pub struct Chain {
     pub damping_ratio: f64,
 }
 
-/// Excavated material on the upper tendon (MODEL.md §7).
+/// Excavated material on the upper tendon (docs/model.md §7).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Material {
@@ -146,7 +146,7 @@ pub struct Material {
     pub mass_coefficient: f64,
 }
 
-/// Motion resistance (MODEL.md §8, paper eq. 39).
+/// Motion resistance (docs/model.md §8, paper eq. 39).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Resistance {
@@ -165,7 +165,7 @@ pub struct Resistance {
     pub gravity_m_s2: f64,
 }
 
-/// Transducers (MODEL.md §9).
+/// Transducers (docs/model.md §9).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Transducers {
@@ -177,7 +177,7 @@ pub struct Transducers {
     pub resolution_bits: u32,
 }
 
-/// Integration and control tick (MODEL.md §13).
+/// Integration and control tick (docs/model.md §11).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Numerics {
@@ -187,7 +187,7 @@ pub struct Numerics {
     pub tick_us: u32,
 }
 
-/// Overload protection model (MODEL.md §10).
+/// Overload protection model (docs/model.md §10).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum OverloadModel {
@@ -197,7 +197,7 @@ pub enum OverloadModel {
     DefiniteTime,
 }
 
-/// Protection relay of each drive (MODEL.md §10).
+/// Protection relay of each drive (docs/model.md §10).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Protection {
@@ -257,7 +257,7 @@ pub struct Sequencer {
 pub const MAX_CAGES: usize = 2;
 
 impl Params {
-    /// The default parameter set (MODEL.md's corrected JOY BLS), identical to `configs/joy-bls.toml`.
+    /// The default parameter set (docs/model.md's corrected JOY BLS), identical to `configs/joy-bls.toml`.
     pub fn joy_bls() -> Self {
         load_params_str(DEFAULT_TOML, "configs/joy-bls.toml").expect("built-in config is valid")
     }
@@ -282,7 +282,7 @@ impl Params {
         self.motor.rated_speed_rad_s * self.gearbox.sprocket_radius_m / self.gearbox.ratio
     }
 
-    /// Coupling slip constant s_c and torque coefficient C (N·m·s²), MODEL.md §4.
+    /// Coupling slip constant s_c and torque coefficient C (N·m·s²), docs/model.md §4.
     pub fn coupling_constants(&self) -> (f64, f64) {
         let s_n = self.coupling.nominal_slip;
         let k_st = self.coupling.stall_torque_ratio;
@@ -292,7 +292,7 @@ impl Params {
         (s_c, c)
     }
 
-    /// Chain + scrapers per metre of tendon, m_c (kg/m), MODEL.md §7.
+    /// Chain + scrapers per metre of tendon, m_c (kg/m), docs/model.md §7.
     pub fn chain_mass_per_m(&self) -> f64 {
         f64::from(self.chain.chains_per_tendon) * self.chain.chain_mass_kg_per_m
             + self.chain.scraper_mass_kg / self.chain.scraper_pitch_m

@@ -1,5 +1,5 @@
 //! Range checks of a parameter set: finite values within physically meaningful bounds, and the
-//! numerical constraints of MODEL.md §13 (whole substeps per tick, per supply cycle, per sample).
+//! numerical constraints of docs/model.md §11 (whole substeps per tick, per supply cycle, per sample).
 
 use super::{ConfigError, Params};
 
@@ -138,7 +138,7 @@ impl Params {
         c.non_negative("resistance.friction_b_s_per_m", r.friction_b_s_per_m, 10.0)?;
         c.non_negative("resistance.friction_c_s2_per_m2", r.friction_c_s2_per_m2, 10.0)?;
         c.non_negative("resistance.friction_d_s3_per_m3", r.friction_d_s3_per_m3, 10.0)?;
-        // g·a/v_ε must stay inside RK4's stability at h (MODEL.md §8).
+        // g·a/v_ε must stay inside RK4's stability at h (docs/model.md §8).
         c.real("resistance.smoothing_speed_m_s", r.smoothing_speed_m_s, 0.003, 1.0, false)?;
         c.real("resistance.slope_rad", r.slope_rad, -0.8, 0.8, false)?;
         c.real("resistance.gravity_m_s2", r.gravity_m_s2, 0.1, 30.0, false)?;

@@ -1,4 +1,4 @@
-//! The elastic chain loop of 2N lumped nodes (MODEL.md §6–8): node 0 = tail sprocket, 1..N−1 the
+//! The elastic chain loop of 2N lumped nodes (docs/model.md §6–8): node 0 = tail sprocket, 1..N−1 the
 //! upper (loaded) tendon, N = head sprocket, N+1..2N−1 the lower (return) tendon.
 
 use super::{AUX_DRIVE, DRIVES, StageInputs};
@@ -207,7 +207,7 @@ impl ChainModel {
         }
     }
 
-    /// Total motion resistance Σ W_j of a state (N), for the hand force balance of MODEL.md §13.
+    /// Total motion resistance Σ W_j of a state (N), for the hand force balance of docs/model.md §11.
     pub fn total_resistance(&self, chain: &[f64], s: &StageInputs) -> f64 {
         let cc = self.class_constants(s);
         (0..self.nodes()).map(|j| self.node_resistance(&cc, j, chain[j])).sum()

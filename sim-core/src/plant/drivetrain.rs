@@ -1,4 +1,4 @@
-//! Fluid coupling, torsional shaft and gearbox of one drive (MODEL.md §4–5).
+//! Fluid coupling, torsional shaft and gearbox of one drive (docs/model.md §4–5).
 
 use super::{FILL, TWIST, W_M, W_T};
 use crate::params::Params;

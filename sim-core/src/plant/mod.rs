@@ -1,4 +1,4 @@
-//! The continuous plant of MODEL.md §2–8: three drives on an elastic chain loop, as one state
+//! The continuous plant of docs/model.md §2–8: three drives on an elastic chain loop, as one state
 //! vector integrated by RK4. This module holds only constants and pure derivative code.
 
 mod chain;
@@ -122,7 +122,7 @@ impl Plant {
         out
     }
 
-    /// Initial state of MODEL.md §1: at rest, springs at pretension, couplings at f0.
+    /// Initial state of docs/model.md §1: at rest, springs at pretension, couplings at f0.
     pub fn initial_state(&self, p: &Params, x: &mut [f64]) {
         x.fill(0.0);
         let f0 = if p.coupling.delayed_fill { p.coupling.initial_fill } else { 1.0 };

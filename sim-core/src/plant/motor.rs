@@ -1,5 +1,5 @@
 //! Induction motor with a double-cage (or single-cage) rotor in the stationary α-β frame
-//! (MODEL.md §3). Flux linkages are the states; currents follow from the inverse inductance matrix.
+//! (docs/model.md §3). Flux linkages are the states; currents follow from the inverse inductance matrix.
 
 use crate::params::Motor as MotorParams;
 use nalgebra::{Matrix2, Matrix3};
@@ -72,7 +72,7 @@ impl MotorModel {
     }
 
     /// Flux derivatives of one motor. `psi` is [ψsα, ψr1α, ψr2α, ψsβ, ψr1β, ψr2β]; an axis that
-    /// does not conduct has i_s = 0 and its ψ_s follows the rotor (MODEL.md §3, §2 phase loss).
+    /// does not conduct has i_s = 0 and its ψ_s follows the rotor (docs/model.md §3, §2 phase loss).
     pub fn derivatives(
         &self,
         psi: &[f64],

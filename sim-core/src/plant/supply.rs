@@ -1,4 +1,4 @@
-//! Three-phase supply (MODEL.md §2): positive sequence, per-phase sag, general Clarke transform.
+//! Three-phase supply (docs/model.md §2): positive sequence, per-phase sag, general Clarke transform.
 
 use std::f64::consts::PI;
 

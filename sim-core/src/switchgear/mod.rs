@@ -1,4 +1,4 @@
-//! Switchgear and PLC logic (MODEL.md §10, DESIGN.md "Control authority"): per-drive control
+//! Switchgear and PLC logic (docs/model.md §10, docs/architecture.md "Control authority"): per-drive control
 //! voltage, main contactor and protection relay, the mine breaker, the local start/stop
 //! sequencer and the run-state machine. Pure and deterministic like the plant.
 
