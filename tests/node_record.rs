@@ -232,13 +232,14 @@ fn recording_in_lockstep_allocates_nothing_on_the_loop_thread() {
     // iceoryx2's own, as in bus/tests/loop_allocations.rs: a reference count per loan (sample,
     // truth, status, each event, each reply), about four per request, a few when ports
     // connect; statuses republished while waiting count like the per-tick ones.
-    let iceoryx2 = 4 * report.ticks + report.events + 4 * report.hmi_requests + 256;
+    let iceoryx2 =
+        4 * report.counters.ticks + report.counters.events + 4 * report.counters.hmi_requests + 256;
     eprintln!(
         "loop thread: {n} allocations in {} ticks ({} events, {} requests; bound {iceoryx2}); the peer saw {received} samples",
-        report.ticks, report.events, report.hmi_requests
+        report.counters.ticks, report.counters.events, report.counters.hmi_requests
     );
-    assert_eq!(report.ticks, 3000);
-    assert_eq!(report.lockstep_timeouts, 0);
+    assert_eq!(report.counters.ticks, 3000);
+    assert_eq!(report.counters.lockstep_timeouts, 0);
     assert!(n <= iceoryx2, "{n} allocations on the loop thread, more than iceoryx2's {iceoryx2}");
     let summary = report.recording.expect("a recording");
     assert!(summary.complete && summary.dropped == 0 && summary.error.is_none(), "{summary:?}");

@@ -73,14 +73,15 @@ fn the_loop_thread_allocates_nothing_of_its_own() {
     // Per tick: sample, truth, status; per event one loan; per request a reply loan, the
     // request's own count and the connection updates a request-response exchange makes (about
     // one more); a few set-ups when ports connect.
-    let iceoryx2 = 3 * report.ticks + report.events + 4 * report.hmi_requests + 256;
+    let iceoryx2 =
+        3 * report.counters.ticks + report.counters.events + 4 * report.counters.hmi_requests + 256;
     eprintln!(
         "loop thread: {n} allocations in {} ticks ({} events, {} requests; iceoryx2's bound {iceoryx2}); \
          the peer received {received} samples",
-        report.ticks, report.events, report.hmi_requests
+        report.counters.ticks, report.counters.events, report.counters.hmi_requests
     );
-    assert_eq!(report.ticks, 5000);
+    assert_eq!(report.counters.ticks, 5000);
     assert_eq!(received, 5000);
-    assert!(report.hmi_requests > 0, "the peer's requests reached the node");
+    assert!(report.counters.hmi_requests > 0, "the peer's requests reached the node");
     assert!(n <= iceoryx2, "{n} allocations on the loop thread, more than iceoryx2's {iceoryx2}");
 }

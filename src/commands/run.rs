@@ -251,6 +251,7 @@ fn us(ns: u64) -> f64 {
 }
 
 fn print_report(r: &NodeReport) {
+    let c = &r.counters;
     let stop = match r.stop {
         StopReason::Duration => "duration reached",
         StopReason::Signal => "stopped by signal",
@@ -258,7 +259,7 @@ fn print_report(r: &NodeReport) {
     println!(
         "node `{}`: {} ticks ({:.3} s sim time in {:.3} s wall), {stop}",
         r.instance,
-        r.ticks,
+        c.ticks,
         r.sim_time_ns as f64 / 1e9,
         r.wall_ns as f64 / 1e9
     );
@@ -275,22 +276,22 @@ fn print_report(r: &NodeReport) {
     line("compute", &r.health.compute);
     line("cycle", &r.health.cycle);
     let pct =
-        if r.ticks + r.misses > 0 { 100.0 * r.misses as f64 / (r.ticks + r.misses) as f64 } else { 0.0 };
+        if c.ticks + c.misses > 0 { 100.0 * c.misses as f64 / (c.ticks + c.misses) as f64 } else { 0.0 };
     println!(
         "  misses {} ({pct:.3} %), longest run {}, overruns {}, dropped health records {}",
-        r.misses, r.longest_miss_run, r.overruns, r.dropped_records
+        c.misses, c.longest_miss_run, c.overruns, r.dropped_records
     );
     println!(
         "  CPU {:.1} % of one core, rejected controller commands {}, publish failures {}",
         cpu_percent(r),
-        r.rejected_commands,
-        r.publish_failures
+        c.rejected_commands,
+        c.publish_failures
     );
-    if r.lockstep_timeouts > 0 {
-        println!("  lockstep timeouts {}", r.lockstep_timeouts);
+    if c.lockstep_timeouts > 0 {
+        println!("  lockstep timeouts {}", c.lockstep_timeouts);
     }
-    if r.snapshots > 0 {
-        println!("  snapshots written {}", r.snapshots);
+    if c.snapshots > 0 {
+        println!("  snapshots written {}", c.snapshots);
     }
     if let Some(rec) = &r.recording {
         println!(
@@ -330,7 +331,7 @@ fn grant_json(g: Grant) -> serde_json::Value {
 fn report_json(r: &NodeReport) -> serde_json::Value {
     serde_json::json!({
         "instance": r.instance,
-        "ticks": r.ticks,
+        "ticks": r.counters.ticks,
         "tick_ns": r.tick_ns,
         "sim_time_ns": r.sim_time_ns,
         "wall_ns": r.wall_ns,
@@ -338,8 +339,8 @@ fn report_json(r: &NodeReport) -> serde_json::Value {
         "cpu_percent": cpu_percent(r),
         "stop": match r.stop { StopReason::Duration => "duration", StopReason::Signal => "signal" },
         "start_tick": r.start_tick,
-        "lockstep_timeouts": r.lockstep_timeouts,
-        "snapshots": r.snapshots,
+        "lockstep_timeouts": r.counters.lockstep_timeouts,
+        "snapshots": r.counters.snapshots,
         "recording": r.recording.as_ref().map(|rec| serde_json::json!({
             "path": rec.path, "records": rec.records, "frames": rec.frames, "bytes": rec.bytes,
             "dropped": rec.dropped, "complete": rec.complete, "error": rec.error,
@@ -347,14 +348,14 @@ fn report_json(r: &NodeReport) -> serde_json::Value {
         "lateness": stats_json(&r.health.lateness),
         "compute": stats_json(&r.health.compute),
         "cycle": stats_json(&r.health.cycle),
-        "misses": r.misses,
-        "longest_miss_run": r.longest_miss_run,
-        "overruns": r.overruns,
+        "misses": r.counters.misses,
+        "longest_miss_run": r.counters.longest_miss_run,
+        "overruns": r.counters.overruns,
         "dropped_records": r.dropped_records,
-        "rejected_commands": r.rejected_commands,
-        "publish_failures": r.publish_failures,
-        "events": r.events,
-        "hmi_requests": r.hmi_requests,
+        "rejected_commands": r.counters.rejected_commands,
+        "publish_failures": r.counters.publish_failures,
+        "events": r.counters.events,
+        "hmi_requests": r.counters.hmi_requests,
         "dead_nodes_cleaned": r.dead_nodes_cleaned,
         "rt": {
             "fifo": grant_json(r.rt.fifo),

@@ -3,8 +3,10 @@
 //! Start-up (allowed to allocate and block): refuse when a live node serves the instance, clean
 //! the stale resources of dead nodes, create the services and ports with every capacity fixed,
 //! start the helper thread and the writer thread (recording header written here), ask for
-//! SCHED_FIFO, mlockall and a pinned core. Then the loop of [`tick`]: latch → step → publish →
-//! notify → record, paced by the time mode.
+//! SCHED_FIFO, mlockall and a pinned core. Then the loop of [`pipeline`]: named stages run in
+//! order each tick (timeline → controller intake → operator intake → step → publish → recording
+//! → snapshot), paced by the [`pacer`] on a [`clock`]; everything it counts is one
+//! [`LoopCounters`].
 //!
 //! # Tick semantics
 //!
@@ -74,8 +76,23 @@
 //! from one: the timeline's ticks are absolute, those before T are skipped (they are in the
 //! snapshot).
 
+mod batch;
+mod clock;
+mod controller_intake;
+mod counters;
+mod events;
+mod lockstep;
+mod operator_intake;
+mod pacer;
+mod pipeline;
 mod ports;
-mod tick;
+mod publish;
+mod recording;
+mod snapshot;
+mod timeline;
+mod watchdog;
+
+pub use counters::LoopCounters;
 
 use crate::error::BusError;
 use crate::health::{self, HealthStats};
@@ -224,7 +241,6 @@ pub enum StopReason {
 #[derive(Debug, Clone)]
 pub struct NodeReport {
     pub instance: String,
-    pub ticks: u64,
     pub tick_ns: u64,
     pub sim_time_ns: u64,
     /// Wall time of the loop, ns.
@@ -233,23 +249,13 @@ pub struct NodeReport {
     pub cpu_ns: u64,
     /// The tick the run started at (0, or the snapshot's).
     pub start_tick: u64,
-    pub misses: u64,
-    pub longest_miss_run: u64,
-    pub overruns: u64,
+    /// What the loop counted (ticks stepped, misses, events, requests …): the same counters
+    /// that `Status.health` showed.
+    pub counters: LoopCounters,
     /// Health records the helper never saw.
     pub dropped_records: u64,
-    /// Lockstep waits that timed out.
-    pub lockstep_timeouts: u64,
-    /// Snapshots written on operators' requests.
-    pub snapshots: u64,
     /// What the recording holds (with `NodeOptions::record`).
     pub recording: Option<RecordingSummary>,
-    pub rejected_commands: u64,
-    pub publish_failures: u64,
-    /// Events published (every latched command, rejection and trip).
-    pub events: u64,
-    /// Operator requests answered.
-    pub hmi_requests: u64,
     pub dead_nodes_cleaned: u64,
     pub health: HealthStats,
     pub rt: RtGrant,
@@ -357,7 +363,7 @@ pub fn run(
     on_ready(&ready);
 
     ports.wait_for_subscribers(opts.wait_subscribers, &stop);
-    let env = tick::Env {
+    let env = pipeline::Env {
         ports: &ports,
         health: &sender,
         stop: &stop,
@@ -367,16 +373,15 @@ pub fn run(
         recorder: &mut record_tx,
         snapshots: &snapshot_tx,
     };
-    let mut lp = tick::Loop::new(&mut sim, env);
+    let mut lp = pipeline::Loop::new(&mut sim, env, clock::Monotonic);
     if let Some(f) = opts.on_loop_edge {
         f(LoopEdge::Start);
     }
-    let outcome = lp.run();
+    let end = lp.run();
     if let Some(f) = opts.on_loop_edge {
         f(LoopEdge::End);
     }
-    let snapshots = lp.finish();
-    drop(lp);
+    let counters = lp.finish();
     let last_tick = sim.tick().max(start_tick + 1) - 1;
     let checksum = sim.state().checksum();
     record_tx.finish(last_tick, checksum);
@@ -388,26 +393,17 @@ pub fn run(
     }
     Ok(NodeReport {
         instance: opts.instance.clone(),
-        ticks: outcome.ticks,
         tick_ns: sim.tick_ns(),
         sim_time_ns: sim.now_ns(),
-        wall_ns: outcome.wall_ns,
-        cpu_ns: outcome.cpu_ns,
+        wall_ns: end.wall_ns,
+        cpu_ns: end.cpu_ns,
         start_tick,
-        misses: outcome.misses,
-        longest_miss_run: outcome.longest_miss_run,
-        overruns: outcome.overruns,
+        counters,
         dropped_records: sender.shared().dropped(),
-        lockstep_timeouts: outcome.lockstep_timeouts,
-        snapshots,
         recording,
-        rejected_commands: outcome.rejected_commands,
-        publish_failures: outcome.publish_failures,
-        events: outcome.events,
-        hmi_requests: outcome.hmi_requests,
         dead_nodes_cleaned,
         health,
         rt: grant,
-        stop: outcome.stop,
+        stop: end.stop,
     })
 }

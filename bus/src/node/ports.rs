@@ -15,6 +15,14 @@ use std::time::Duration;
 
 type Pub<T> = Publisher<ipc::Service, T, ()>;
 
+/// An operator request being answered (the `hmi` server's side).
+pub type HmiActive = iceoryx2::active_request::ActiveRequest<ipc::Service, HmiRequest, (), HmiReply, ()>;
+
+/// Refuses an operator request at `tick` with reason `code` and the text `why`.
+pub fn reply_refused(req: &HmiActive, tick: u64, code: u32, why: &dyn core::fmt::Display) {
+    let _ = req.send_copy(crate::convert::reply(req.payload().request_id, tick, Err((code, 0.0, why))));
+}
+
 /// Every port the loop uses, and the services they belong to.
 pub struct NodePorts {
     pub samples: Pub<Sample>,

@@ -1,0 +1,126 @@
+//! Operator intake: the HMI's requests, one path for every state of the loop. During a tick,
+//! a model command (start, fault, load …) is latched at that tick and answered with the model's
+//! verdict once it is stepped; while the loop is idle (paused, or waiting in lockstep) it is
+//! held and latched at the next tick that is stepped, ahead of the new ones. The node's own
+//! requests (time mode, step, snapshot, ping, play scenario) go back to the loop, which answers
+//! them at once.
+
+use super::batch::Batch;
+use super::counters::LoopCounters;
+use super::pacer::CONFLICT;
+use super::ports::{HmiActive, reply_refused};
+use crate::convert::{self, HmiAction};
+use crate::wire::*;
+use iceoryx2::port::server::Server;
+use iceoryx2::prelude::ipc;
+use sim_core::command::{Command, ControlMode, Verdict};
+use sim_core::outputs::MAX_COMMANDS_PER_TICK;
+
+/// Operator commands received while idle, held for the next tick, at most.
+const HELD_CAPACITY: usize = MAX_COMMANDS_PER_TICK;
+
+/// Where the loop stands when it takes requests.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum When {
+    /// During tick k, before its step: commands are latched at k (as many as the tick takes).
+    Tick,
+    /// Idle before tick k: commands are held for k.
+    Idle,
+}
+
+/// Requests waiting for their reply.
+pub struct OperatorIntake {
+    /// Latched this tick: the request and its command's index in the batch.
+    replies: Vec<(HmiActive, usize)>,
+    /// Held while idle, for the next tick.
+    held: Vec<(HmiActive, Command)>,
+}
+
+impl Default for OperatorIntake {
+    fn default() -> Self {
+        Self { replies: Vec::with_capacity(MAX_COMMANDS_PER_TICK), held: Vec::with_capacity(HELD_CAPACITY) }
+    }
+}
+
+impl OperatorIntake {
+    /// At the start of tick `k`: latches the commands held while idle (answered after the step).
+    pub fn latch_held(&mut self, k: u64, batch: &mut Batch) {
+        for (req, c) in self.held.drain(..) {
+            match batch.push(c, SOURCE_HMI, 0) {
+                Some(i) => self.replies.push((req, i)),
+                None => reply_refused(&req, k, REASON_TOO_MANY, &"too many commands in one tick"),
+            }
+        }
+    }
+
+    /// Takes requests for tick `k` (the next to step) until one is the node's own, which it
+    /// returns; `None` when there is none left (or, during a tick, the tick takes no more).
+    /// `sim_now_ns`: the sim time the requests take effect at; `afap`: the pace is afap (remote
+    /// control is refused).
+    #[allow(clippy::too_many_arguments)]
+    pub fn next(
+        &mut self,
+        hmi: &Server<ipc::Service, HmiRequest, (), HmiReply, ()>,
+        when: When,
+        k: u64,
+        sim_now_ns: u64,
+        afap: bool,
+        batch: &mut Batch,
+        counters: &mut LoopCounters,
+    ) -> Option<(HmiActive, HmiAction)> {
+        loop {
+            if when == When::Tick && batch.is_full() {
+                return None;
+            }
+            let req = match hmi.receive() {
+                Ok(Some(r)) => r,
+                Ok(None) | Err(_) => return None,
+            };
+            counters.hmi_requests += 1;
+            match convert::hmi_action(req.payload(), sim_now_ns) {
+                Ok(HmiAction::Command(c))
+                    if afap && matches!(c, Command::SetControlMode(ControlMode::Remote)) =>
+                {
+                    reply_refused(&req, k, REASON_CONFLICT, &CONFLICT);
+                }
+                Ok(HmiAction::Command(c)) => self.command(req, c, when, k, batch),
+                Ok(a) => return Some((req, a)),
+                Err(e) => reply_refused(&req, k, e.code(), &e),
+            }
+        }
+    }
+
+    fn command(&mut self, req: HmiActive, c: Command, when: When, k: u64, batch: &mut Batch) {
+        match when {
+            When::Tick => {
+                if let Some(i) = batch.push(c, SOURCE_HMI, 0) {
+                    self.replies.push((req, i));
+                }
+            }
+            When::Idle if self.held.len() < HELD_CAPACITY => self.held.push((req, c)),
+            When::Idle => {
+                reply_refused(&req, k, REASON_TOO_MANY, &"too many commands waiting for the next tick")
+            }
+        }
+    }
+
+    /// After tick `k`'s step: answers each latched command with the model's verdict.
+    pub fn reply(&mut self, k: u64, verdicts: &[Verdict]) {
+        for (req, i) in self.replies.drain(..) {
+            let id = req.payload().request_id;
+            let r = match verdicts[i] {
+                Verdict::Accepted => convert::reply(id, k, Ok(())),
+                Verdict::Rejected(why) => {
+                    convert::reply(id, k, Err((why.code(), convert::refusal_value(&why), &why)))
+                }
+            };
+            let _ = req.send_copy(r);
+        }
+    }
+
+    /// After the loop: commands held for a tick that never came get no reply (the client sees
+    /// the node gone).
+    pub fn finish(&mut self) {
+        self.held.clear();
+    }
+}
