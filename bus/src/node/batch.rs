@@ -24,12 +24,14 @@ impl Default for Batch {
 
 impl Batch {
     /// Empties it for the next tick (keeps the allocation).
+    #[inline]
     pub fn clear(&mut self) {
         self.commands.clear();
         self.sources.clear();
     }
 
     /// Appends a command; its index in the batch, or `None` when the tick takes no more.
+    #[inline]
     pub fn push(&mut self, c: Command, source: u8, heartbeat: u64) -> Option<usize> {
         if self.is_full() {
             return None;
@@ -39,15 +41,18 @@ impl Batch {
         Some(self.commands.len() - 1)
     }
 
+    #[inline]
     pub fn is_full(&self) -> bool {
         self.commands.len() >= MAX_COMMANDS_PER_TICK
     }
 
+    #[inline]
     pub fn commands(&self) -> &[Command] {
         &self.commands
     }
 
     /// The source code and heartbeat of command `i`.
+    #[inline]
     pub fn source(&self, i: usize) -> (u8, u64) {
         self.sources[i]
     }

@@ -98,6 +98,7 @@ impl ControllerIntake {
     }
 
     /// Whether a command for tick `k` waits (it releases k in lockstep).
+    #[inline]
     pub fn has_frame_for(&self, k: u64) -> bool {
         self.pending.iter().any(|p| p.tick == k)
     }

@@ -35,6 +35,7 @@ pub struct LoopCounters {
 
 impl LoopCounters {
     /// Counts one rejected controller command.
+    #[inline]
     pub fn reject(&mut self, reason: u32) {
         self.rejected_commands += 1;
         self.last_reject_reason = reason;

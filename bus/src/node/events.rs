@@ -53,6 +53,7 @@ impl EventLimiter {
     }
 
     /// One more at tick `k`: whether it is published.
+    #[inline]
     pub fn allow(&mut self, k: u64) -> bool {
         if self.tick != k {
             self.tick = k;

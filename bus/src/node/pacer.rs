@@ -96,20 +96,24 @@ impl Pacer {
     }
 
     /// Paused with no step to go.
+    #[inline]
     pub fn idle(&self) -> bool {
         self.paused && self.steps == 0
     }
 
     /// Waiting for controllers: lockstep, not paused.
+    #[inline]
     pub fn lockstep(&self) -> bool {
         !self.paused && self.running == Running::Lockstep
     }
 
     /// The running pace is afap (paused or not): remote control is refused.
+    #[inline]
     pub fn afap(&self) -> bool {
         self.running == Running::Afap
     }
 
+    #[inline]
     pub fn watchdog_pace(&self) -> WatchdogPace {
         match (self.paused, self.running) {
             (false, Running::Realtime { .. }) => WatchdogPace::Realtime,
@@ -119,6 +123,7 @@ impl Pacer {
     }
 
     /// The `TIME_*` code of the mode.
+    #[inline]
     pub fn code(&self) -> u8 {
         if self.paused {
             return TIME_PAUSED;
@@ -131,6 +136,7 @@ impl Pacer {
     }
 
     /// The realtime speed factor (0 when not pacing in realtime).
+    #[inline]
     pub fn speed(&self) -> f64 {
         match (self.paused, self.running) {
             (false, Running::Realtime { speed }) => speed,

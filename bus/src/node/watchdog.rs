@@ -41,17 +41,20 @@ impl Watchdog {
     }
 
     /// The last heartbeat taken.
+    #[inline]
     pub fn heartbeat(&self) -> Option<u64> {
         self.heartbeat
     }
 
     /// A command with heartbeat `hb` was taken at `wake_ns`.
+    #[inline]
     pub fn feed(&mut self, hb: u64, wake_ns: u64) {
         self.heartbeat = Some(hb);
         self.heartbeat_wall_ns = wake_ns;
     }
 
     /// After a tick's step: the plant's control mode (remote control starts the watch).
+    #[inline]
     pub fn observe(&mut self, mode: ControlMode, wake_ns: u64) {
         match mode {
             ControlMode::Remote if self.remote_since_ns.is_none() => self.remote_since_ns = Some(wake_ns),
@@ -61,6 +64,7 @@ impl Watchdog {
     }
 
     /// Whether `Status` shows the controller alive.
+    #[inline]
     pub fn controller_alive(&self) -> bool {
         self.remote_since_ns.is_some() && !self.tripped && self.heartbeat.is_some()
     }
