@@ -4,8 +4,10 @@
 //! the stale resources of dead nodes and the half-made services of dead creators
 //! ([`crate::stale`]), create the services and ports with every capacity fixed, start the
 //! helper thread and the writer thread (recording header written here), ask for
-//! SCHED_FIFO, mlockall and a pinned core. Then the loop of [`tick`]: latch → step → publish →
-//! notify → record, paced by the time mode.
+//! SCHED_FIFO, mlockall and a pinned core. Then the loop of [`pipeline`]: named stages run in
+//! order each tick (timeline → controller intake → operator intake → step → publish → recording
+//! → snapshot), paced by the [`pacer`] on a [`clock`]; everything it counts is one
+//! [`LoopCounters`].
 //!
 //! # Tick semantics
 //!
@@ -75,140 +77,39 @@
 //! from one: the timeline's ticks are absolute, those before T are skipped (they are in the
 //! snapshot).
 
+mod batch;
+mod clock;
+mod controller_intake;
+mod counters;
+mod events;
+mod lockstep;
+mod operator_intake;
+mod options;
+mod pacer;
+mod pipeline;
 mod ports;
-mod tick;
+mod publish;
+mod recording;
+mod snapshot;
+mod timeline;
+mod watchdog;
+
+pub use counters::LoopCounters;
+pub use options::{LoopEdge, NodeOptions, TimeMode};
 
 use crate::error::BusError;
 use crate::health::{self, HealthStats};
-use crate::recorder::{self, RecordOptions, RecordingSummary};
-use crate::rt::{self, RtGrant, RtRequest};
+use crate::recorder::{self, RecordingSummary};
+use crate::rt::{self, RtGrant};
 use crate::services::{self, node_name, scan_nodes};
 use crate::stale;
-use crate::wire::MAX_SPEED;
 use iceoryx2::prelude::*;
-use sim_core::command::ControlMode;
 use sim_core::recording::Header;
 use sim_core::scenario::TimedCommand;
 use sim_core::snapshot::Snapshot;
 use sim_core::{Command, Params};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
-
-/// How the node paces its ticks (at the start; HMI requests change it at run time).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum TimeMode {
-    /// On wall-clock deadlines, `speed` sim seconds per wall second.
-    Realtime { speed: f64 },
-    /// As fast as possible.
-    Afap,
-    /// Tick k only once the controller's command for k has arrived (or the lockstep timeout
-    /// expired): see the module docs.
-    Lockstep,
-    /// Nothing stepped until `HMI_STEP`; `resume` continues in realtime at `speed`.
-    Paused { speed: f64 },
-}
-
-impl TimeMode {
-    /// `realtime`, `afap`, `lockstep` or `paused` (as in recordings' headers).
-    pub fn name(&self) -> &'static str {
-        match self {
-            Self::Realtime { .. } => "realtime",
-            Self::Afap => "afap",
-            Self::Lockstep => "lockstep",
-            Self::Paused { .. } => "paused",
-        }
-    }
-}
-
-/// Everything `scraper-sim run` decides before the loop starts.
-#[derive(Debug, Clone)]
-pub struct NodeOptions {
-    pub instance: String,
-    pub time: TimeMode,
-    /// Control authority from tick 0.
-    pub control: ControlMode,
-    pub seed: u64,
-    /// Stop after this many ticks (`None` = until SIGINT/SIGTERM).
-    pub ticks: Option<u64>,
-    /// Commands at fixed ticks (scenario, `--fault`), played from tick 0.
-    pub timeline: Vec<TimedCommand>,
-    pub rt: RtRequest,
-    /// A remote controller's heartbeat may be missing this long (wall time) before every drive
-    /// trips.
-    pub watchdog_ns: u64,
-    /// A controller command may be this many ticks ahead at most.
-    pub max_ahead_ticks: u64,
-    /// Wait for this many `samples` subscribers before tick 0 (recorders that must see it).
-    pub wait_subscribers: usize,
-    /// Lockstep: how long (wall time) the node waits for the controller's command for a tick
-    /// before it steps without it (and, in remote control, trips the watchdog).
-    pub lockstep_timeout_ns: u64,
-    /// Record the run into a file.
-    pub record: Option<RecordOptions>,
-    /// Continue from this snapshot (the bytes of a snapshot file): its params and seed replace
-    /// the `params` argument and `seed`; the run starts at its tick, the timeline's ticks are
-    /// absolute and those before it are skipped.
-    pub from_snapshot: Option<Vec<u8>>,
-    /// No notes on stderr.
-    pub quiet: bool,
-    /// Called on the loop thread right before the first tick and right after the last (for
-    /// tests that watch the loop thread, e.g. for allocations).
-    pub on_loop_edge: Option<fn(LoopEdge)>,
-}
-
-/// Where [`NodeOptions::on_loop_edge`] is called.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum LoopEdge {
-    Start,
-    End,
-}
-
-impl NodeOptions {
-    /// Defaults: realtime ×1, local control, seed 1, forever, full real-time request, 100 ms
-    /// watchdog, 1 s lockstep timeout, 1000 ticks ahead, no recording, a fresh start.
-    pub fn new(instance: &str) -> Self {
-        Self {
-            instance: instance.to_owned(),
-            time: TimeMode::Realtime { speed: 1.0 },
-            control: ControlMode::Local,
-            seed: 1,
-            ticks: None,
-            timeline: Vec::new(),
-            rt: RtRequest::FULL,
-            watchdog_ns: 100_000_000,
-            max_ahead_ticks: 1000,
-            wait_subscribers: 0,
-            lockstep_timeout_ns: 1_000_000_000,
-            record: None,
-            from_snapshot: None,
-            quiet: false,
-            on_loop_edge: None,
-        }
-    }
-
-    fn validate(&self) -> Result<(), BusError> {
-        services::validate_instance(&self.instance)?;
-        if let TimeMode::Realtime { speed } | TimeMode::Paused { speed } = self.time
-            && !(speed.is_finite() && speed > 0.0 && speed <= MAX_SPEED)
-        {
-            return Err(BusError::InvalidSetting(format!(
-                "speed {speed} out of range: allowed 0 < x ≤ {MAX_SPEED}"
-            )));
-        }
-        if self.time == TimeMode::Afap && self.control == ControlMode::Remote {
-            return Err(BusError::InvalidSetting(
-                "remote control with --time afap is refused (nothing paces the controller): use --time lockstep".into(),
-            ));
-        }
-        if self.watchdog_ns == 0 {
-            return Err(BusError::InvalidSetting("the watchdog time must be above 0".into()));
-        }
-        if self.lockstep_timeout_ns == 0 {
-            return Err(BusError::InvalidSetting("the lockstep timeout must be above 0".into()));
-        }
-        Ok(())
-    }
-}
 
 /// Why the loop ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -223,7 +124,6 @@ pub enum StopReason {
 #[derive(Debug, Clone)]
 pub struct NodeReport {
     pub instance: String,
-    pub ticks: u64,
     pub tick_ns: u64,
     pub sim_time_ns: u64,
     /// Wall time of the loop, ns.
@@ -232,23 +132,13 @@ pub struct NodeReport {
     pub cpu_ns: u64,
     /// The tick the run started at (0, or the snapshot's).
     pub start_tick: u64,
-    pub misses: u64,
-    pub longest_miss_run: u64,
-    pub overruns: u64,
+    /// What the loop counted (ticks stepped, misses, events, requests …): the same counters
+    /// that `Status.health` showed.
+    pub counters: LoopCounters,
     /// Health records the helper never saw.
     pub dropped_records: u64,
-    /// Lockstep waits that timed out.
-    pub lockstep_timeouts: u64,
-    /// Snapshots written on operators' requests.
-    pub snapshots: u64,
     /// What the recording holds (with `NodeOptions::record`).
     pub recording: Option<RecordingSummary>,
-    pub rejected_commands: u64,
-    pub publish_failures: u64,
-    /// Events published (every latched command, rejection and trip).
-    pub events: u64,
-    /// Operator requests answered.
-    pub hmi_requests: u64,
     pub dead_nodes_cleaned: u64,
     pub health: HealthStats,
     pub rt: RtGrant,
@@ -333,7 +223,7 @@ pub fn run(
     on_ready(&ready);
 
     ports.wait_for_subscribers(opts.wait_subscribers, &stop);
-    let env = tick::Env {
+    let env = pipeline::Env {
         ports: &ports,
         health: &sender,
         stop: &stop,
@@ -343,16 +233,15 @@ pub fn run(
         recorder: &mut record_tx,
         snapshots: &snapshot_tx,
     };
-    let mut lp = tick::Loop::new(&mut sim, env);
+    let mut lp = pipeline::Loop::new(&mut sim, env, clock::Monotonic);
     if let Some(f) = opts.on_loop_edge {
         f(LoopEdge::Start);
     }
-    let outcome = lp.run();
+    let end = lp.run();
     if let Some(f) = opts.on_loop_edge {
         f(LoopEdge::End);
     }
-    let snapshots = lp.finish();
-    drop(lp);
+    let counters = lp.finish();
     let last_tick = sim.tick().max(start_tick + 1) - 1;
     let checksum = sim.state().checksum();
     record_tx.finish(last_tick, checksum);
@@ -364,26 +253,17 @@ pub fn run(
     }
     Ok(NodeReport {
         instance: opts.instance.clone(),
-        ticks: outcome.ticks,
         tick_ns: sim.tick_ns(),
         sim_time_ns: sim.now_ns(),
-        wall_ns: outcome.wall_ns,
-        cpu_ns: outcome.cpu_ns,
+        wall_ns: end.wall_ns,
+        cpu_ns: end.cpu_ns,
         start_tick,
-        misses: outcome.misses,
-        longest_miss_run: outcome.longest_miss_run,
-        overruns: outcome.overruns,
+        counters,
         dropped_records: sender.shared().dropped(),
-        lockstep_timeouts: outcome.lockstep_timeouts,
-        snapshots,
         recording,
-        rejected_commands: outcome.rejected_commands,
-        publish_failures: outcome.publish_failures,
-        events: outcome.events,
-        hmi_requests: outcome.hmi_requests,
         dead_nodes_cleaned,
         health,
         rt: grant,
-        stop: outcome.stop,
+        stop: end.stop,
     })
 }
