@@ -65,6 +65,8 @@ impl Bus {
     /// [`Bus::open_unchecked`] under an explicit iceoryx2 configuration.
     pub fn open_unchecked_in(instance: &str, config: Config) -> Result<Self, BusError> {
         services::validate_instance(instance)?;
+        // An abandoned empty segment would hang the node's creation (docs/reliability.md).
+        crate::stale_shm::remove_abandoned(&config);
         let node = NodeBuilder::new()
             .name(&NodeName::new("scraper-client").expect("a valid node name"))
             .config(&config)

@@ -6,6 +6,7 @@
 //! - [`convert`]: wire ↔ `sim_core` conversions with validation;
 //! - [`services`]: service names under `scraper/<instance>/`, capacities, the iceoryx2 config;
 //! - [`stale`]: half-made services of creators killed mid-creation, removed once proven dead;
+//! - [`stale_shm`]: empty shared-memory segments of processes killed while creating them;
 //! - [`node`]: the real-time node that owns the simulation (`scraper-sim run`);
 //! - [`client`]: the typed client API for controllers, the HMI, recorders and tests;
 //! - [`rt`] and [`health`]: the real-time edge and the loop's helper thread;
@@ -27,6 +28,7 @@ pub mod recorder;
 pub mod rt;
 pub mod services;
 pub mod stale;
+pub mod stale_shm;
 pub mod wire;
 
 pub use error::BusError;

@@ -226,7 +226,7 @@ fn announce(opts: &NodeOptions, ready: &Ready) {
         ControlMode::Remote => "remote",
     };
     eprintln!(
-        "node `{}`: {time}, tick {} µs, {control} control, seed {}{extra}{}{}",
+        "node `{}`: {time}, tick {} µs, {control} control, seed {}{extra}{}{}{}",
         opts.instance,
         ready.tick_ns / 1000,
         opts.seed,
@@ -237,6 +237,14 @@ fn announce(opts: &NodeOptions, ready: &Ready) {
         },
         if ready.half_made_removed > 0 {
             format!(", removed {} half-made service(s) of killed creators", ready.half_made_removed)
+        } else {
+            String::new()
+        },
+        if ready.empty_segments_removed > 0 {
+            format!(
+                ", removed {} empty shared-memory segment(s) of killed creators",
+                ready.empty_segments_removed
+            )
         } else {
             String::new()
         }

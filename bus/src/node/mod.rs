@@ -152,6 +152,9 @@ pub struct Ready {
     pub dead_nodes_cleaned: u64,
     /// Half-made services of creators killed mid-creation, removed ([`crate::stale`]).
     pub half_made_removed: u64,
+    /// Empty shared-memory segments of processes killed while creating them, removed
+    /// ([`crate::stale_shm`]).
+    pub empty_segments_removed: u64,
     pub tick_ns: u64,
 }
 
@@ -164,6 +167,8 @@ pub fn run(
 ) -> Result<NodeReport, BusError> {
     opts.validate()?;
     let config = services::config()?;
+    // First: an abandoned empty segment would hang every iceoryx2 call below.
+    let empty_segments_removed = crate::stale_shm::remove_abandoned(&config).len() as u64;
     let (alive, dead_nodes_cleaned) = scan_nodes(&config, &opts.instance)?;
     if let Some(pid) = alive {
         return Err(BusError::AlreadyRunning { instance: opts.instance.clone(), pid: Some(pid) });
@@ -219,7 +224,13 @@ pub fn run(
     }
     timeline.sort_by_key(|c| c.tick);
     let grant = rt::apply(&opts.rt);
-    let ready = Ready { rt: grant, dead_nodes_cleaned, half_made_removed, tick_ns: sim.tick_ns() };
+    let ready = Ready {
+        rt: grant,
+        dead_nodes_cleaned,
+        half_made_removed,
+        empty_segments_removed,
+        tick_ns: sim.tick_ns(),
+    };
     on_ready(&ready);
 
     ports.wait_for_subscribers(opts.wait_subscribers, &stop);

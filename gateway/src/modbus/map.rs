@@ -156,7 +156,8 @@ pub static CHANNELS: [Channel; 21] = [
     ch!("me1_nm", "N·m", 1.0, "electromagnetic torque of motor 1", |i| i.me_nm[1]),
     ch!("me2_nm", "N·m", 1.0, "electromagnetic torque of motor 2", |i| i.me_nm[2]),
     ch!("f_max_n", "N", 100.0, "largest chain segment force", |i| i.f_max_n),
-    ch!("f_min_n", "N", 100.0, "smallest chain segment force (negative: the linear chain pushes)", |i| i.f_min_n),
+    ch!("f_min_n", "N", 100.0, "smallest chain segment force (negative: the linear chain pushes)", |i| i
+        .f_min_n),
     ch!("k_z", "1", 0.001, "loading coefficient k_z in force", |i| i.k_z),
 ];
 
