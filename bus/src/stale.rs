@@ -9,22 +9,28 @@
 //! leaves a locked file that nothing ever removes: iceoryx2's dead-node cleanup skips a service
 //! whose static config is not finalised (it only drops the dead node's tag), and every later
 //! open or create of that name fails with `HangsInCreation`. A creator killed after the
-//! finalisation is covered by the dead-node cleanup (it removes a service without dynamic
-//! config completely).
+//! finalisation and before it created the dynamic config is covered by the dead-node cleanup
+//! (it removes a service without dynamic config completely); one killed between creating the
+//! dynamic config's segment and sizing it leaves a zero-sized segment on which iceoryx2 waits
+//! forever, the dead-node cleanup included ([`dynamic`]).
 //!
-//! [`remove_half_made`] removes such a locked file of one of the instance's services when, with
-//! an exclusive `flock` on the file held:
-//! 1. the path still names the very file that was locked and it is still in the locked mode 0600
-//!    and owned by this user;
+//! [`remove_half_made`] removes such a locked file of one of the instance's services, or such
+//! a zero-sized segment of a finalised one (with the static config when no dead node's tag
+//! leaves the rest to the dead-node cleanup), when, with an exclusive `flock` on the static
+//! config held:
+//! 1. the path still names the very file that was locked and it is still in the same mode (0600
+//!    locked, or 0400 finalised with the zero-sized segment its unique service id names) and
+//!    owned by this user;
 //! 2. no node that is not dead (alive, or of unknown state) holds a service tag for that service.
-//!    A live creator made its tag *before* the file and keeps it while it lives, so a locked
-//!    file without a tag of a live node was made by a process that is gone (node liveness is
+//!    A live creator made its tag *before* the file and keeps it while it lives (past sizing the
+//!    segment), so such a file without a live node's tag was made by a process that is gone (node liveness is
 //!    iceoryx2's own monitor, a lock the kernel releases on death: no pid is guessed).
 //!
 //! The `flock` serialises concurrent cleaners (two nodes starting at once): the second one
 //! finds the path gone or naming another file and leaves it. Nothing else ever unlinks a
 //! locked static config of a dead creator, so the path cannot change between the last check and
-//! the unlink. Only the one locked file is removed: it is all such a creator made of the service.
+//! the unlink; a segment is named by a system-unique service id, so no new creator reuses it.
+//! Only what such a creator left half made is removed.
 
 use crate::error::BusError;
 use crate::services::{self, Config, Leaf};
@@ -35,7 +41,7 @@ use std::ffi::OsStr;
 use std::fs::{File, Metadata};
 use std::os::unix::ffi::OsStrExt;
 use std::os::unix::fs::MetadataExt;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Every service of an instance, in the order the node creates them.
 pub const LEAVES: [Leaf; 7] =
@@ -66,8 +72,11 @@ pub enum Kept {
 /// What [`remove_half_made`] did.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct Sweep {
-    /// The locked static configs removed (their creators were dead).
+    /// The files removed (their creators were dead): locked static configs, unsized dynamic
+    /// configs' segments and their static configs.
     pub removed: Vec<PathBuf>,
+    /// How many services those files were of.
+    pub services_removed: u64,
     /// Locked static configs left in place, and why.
     pub kept: Vec<HalfMade>,
 }
@@ -124,10 +133,6 @@ pub fn service_tag_path(config: &Config, node_id: u128, hash: &ServiceHash) -> P
     os_path(g.node_dir().as_bytes()).join(node_id.to_string()).join(os_path(&file))
 }
 
-fn is_locked(m: &Metadata) -> bool {
-    m.file_type().is_file() && m.mode() & 0o7777 == LOCKED_MODE
-}
-
 /// Removes the half-made services of `instance` whose creators are dead (see the module docs);
 /// reports the ones left in place.
 pub fn remove_half_made(config: &Config, instance: &str) -> Result<Sweep, BusError> {
@@ -136,9 +141,9 @@ pub fn remove_half_made(config: &Config, instance: &str) -> Result<Sweep, BusErr
         let hash = service_hash(instance, leaf)?;
         let path = static_config_path(config, &hash);
         let service = format!("scraper/{instance}/{}", leaf.name());
-        match remove_if_orphaned(config, &hash, &path)? {
+        match remove_if_orphaned(config, &hash, &path, &mut sweep.removed)? {
             None => {}
-            Some(Ok(())) => sweep.removed.push(path),
+            Some(Ok(())) => sweep.services_removed += 1,
             Some(Err(why)) => sweep.kept.push(HalfMade { service, path, why }),
         }
     }
@@ -170,76 +175,136 @@ pub fn create_after_sweep<T>(
     }
 }
 
-/// `None`: no locked file there; `Some(Ok)`: removed; `Some(Err)`: kept.
+/// The state of a static config that may be half made.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Shape {
+    /// Mode 0600: never finalised.
+    Locked,
+    /// Mode 0400: finalised; half made when its dynamic config is unsized.
+    Finalised,
+}
+
+fn shape(m: &Metadata) -> Option<Shape> {
+    match m.mode() & 0o7777 {
+        _ if !m.file_type().is_file() => None,
+        LOCKED_MODE => Some(Shape::Locked),
+        dynamic::FINALISED_MODE => Some(Shape::Finalised),
+        _ => None,
+    }
+}
+
+/// `None`: nothing half made there; `Some(Ok)`: removed; `Some(Err)`: kept. `removed` gets
+/// every file removed.
 fn remove_if_orphaned(
     config: &Config,
     hash: &ServiceHash,
-    path: &std::path::Path,
+    path: &Path,
+    removed: &mut Vec<PathBuf>,
 ) -> Result<Option<Result<(), Kept>>, BusError> {
-    let io = |what: &str, source| BusError::Io { what: format!("{what} {}", path.display()), source };
-    match std::fs::symlink_metadata(path) {
-        Ok(m) if is_locked(&m) => {}
-        Ok(_) => return Ok(None),
+    let io = |what: &str, p: &Path, source| BusError::Io { what: format!("{what} {}", p.display()), source };
+    let seen = match std::fs::symlink_metadata(path) {
+        Ok(m) => match shape(&m) {
+            Some(s) => s,
+            None => return Ok(None),
+        },
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(e) => return Err(io("cannot inspect", e)),
-    }
+        Err(e) => return Err(io("cannot inspect", path, e)),
+    };
     let file = match File::open(path) {
         Ok(f) => f,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(e) => return Err(io("cannot open", e)),
+        Err(e) => return Err(io("cannot open", path, e)),
     };
     match file.try_lock() {
         Ok(()) => {}
         Err(std::fs::TryLockError::WouldBlock) => return Ok(Some(Err(Kept::BeingCleaned))),
-        Err(std::fs::TryLockError::Error(e)) => return Err(io("cannot lock", e)),
+        Err(std::fs::TryLockError::Error(e)) => return Err(io("cannot lock", path, e)),
     }
-    // The lock is on the file opened; the path must still name that file, still locked, ours.
-    let held = file.metadata().map_err(|e| io("cannot inspect", e))?;
+    // The lock is on the file opened; the path must still name that file, in the same state, ours.
+    let held = file.metadata().map_err(|e| io("cannot inspect", path, e))?;
     let same = |m: &Metadata| m.dev() == held.dev() && m.ino() == held.ino();
     match std::fs::symlink_metadata(path) {
         Ok(now) if same(&now) => {}
         Ok(_) => return Ok(None),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(e) => return Err(io("cannot inspect", e)),
+        Err(e) => return Err(io("cannot inspect", path, e)),
     }
-    // SAFETY: geteuid has no preconditions and cannot fail.
-    if !is_locked(&held) || held.uid() != unsafe { libc::geteuid() } {
+    if shape(&held) != Some(seen) || !dynamic::is_ours(&held) {
         return Ok(None);
     }
-    if let Some(pid) = live_holder(config, hash)? {
+    let segment = match seen {
+        Shape::Locked => None,
+        Shape::Finalised => match dynamic::unsized_segment(config, &file, path)? {
+            Some(s) => Some(s),
+            None => return Ok(None),
+        },
+    };
+    let holders = holders(config, hash)?;
+    if let Some(pid) = holders.live {
         return Ok(Some(Err(Kept::HeldByNode { pid })));
     }
-    match std::fs::remove_file(path) {
-        Ok(()) => Ok(Some(Ok(()))),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(io("cannot remove the half-made service", e)),
+    let unlink = |p: &Path, removed: &mut Vec<PathBuf>| match std::fs::remove_file(p) {
+        Ok(()) => {
+            removed.push(p.to_path_buf());
+            Ok(true)
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(false),
+        Err(e) => Err(io("cannot remove the half-made service's", p, e)),
+    };
+    match segment {
+        None => Ok(unlink(path, removed)?.then_some(Ok(()))),
+        Some(segment) => {
+            if !unlink(&segment, removed)? {
+                return Ok(None);
+            }
+            // A dead node's tag: its cleanup (the node scan, next) removes the service whole, now
+            // that the segment is gone. Without one nothing would: the static config goes too.
+            if !holders.dead {
+                unlink(path, removed)?;
+            }
+            Ok(Some(Ok(())))
+        }
     }
 }
 
-/// A node that is not dead and holds the service tag of `hash`: `Some(pid)` (`None` inside when
-/// its details are unreadable). A tag whose existence cannot be told counts as held.
-fn live_holder(config: &Config, hash: &ServiceHash) -> Result<Option<Option<u32>>, BusError> {
-    let mut holder = None;
+/// Who holds the service tag of a service.
+struct Holders {
+    /// A node that is not dead: `Some(pid)` (`None` inside when its details are unreadable). A
+    /// tag whose existence cannot be told counts as held.
+    live: Option<Option<u32>>,
+    /// Some dead node.
+    dead: bool,
+}
+
+fn holders(config: &Config, hash: &ServiceHash) -> Result<Holders, BusError> {
+    let mut holders = Holders { live: None, dead: false };
     Node::<ipc::Service>::list(config, |state| {
-        let (id, pid) = match &state {
-            NodeState::Dead(_) => return CallbackProgression::Continue,
+        let (id, pid, alive) = match &state {
+            NodeState::Dead(view) => (view.id().value(), None, false),
             NodeState::Alive(view) => {
-                (view.id().value(), view.details().as_ref().map(|d| d.process_id().value() as u32))
+                (view.id().value(), view.details().as_ref().map(|d| d.process_id().value() as u32), true)
             }
-            NodeState::Inaccessible(id) | NodeState::Undefined(id) => (id.value(), None),
+            NodeState::Inaccessible(id) | NodeState::Undefined(id) => (id.value(), None, true),
         };
         let tag = service_tag_path(config, id, hash);
         match std::fs::symlink_metadata(&tag) {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => CallbackProgression::Continue,
+            _ if !alive => {
+                holders.dead = true;
+                CallbackProgression::Continue
+            }
             _ => {
-                holder = Some(pid);
+                holders.live = Some(pid);
                 CallbackProgression::Stop
             }
         }
     })
     .map_err(|e| BusError::iceoryx("cannot list the iceoryx2 nodes", e))?;
-    Ok(holder)
+    Ok(holders)
 }
+
+#[path = "stale_dynamic.rs"]
+pub mod dynamic;
 
 #[cfg(test)]
 #[path = "stale_tests.rs"]

@@ -147,3 +147,99 @@ fn only_a_locked_regular_file_of_the_instance_is_touched() {
     assert_eq!(remove_half_made(&root.config, "rig").unwrap(), Sweep::default());
     assert!(theirs.exists() && odd.exists());
 }
+
+/// Runs `f` on a thread and fails the test if it does not return within 20 s: what these tests
+/// guard against is a hang.
+fn within_20_s<T: Send + 'static>(f: impl FnOnce() -> T + Send + 'static) -> T {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(f());
+    });
+    rx.recv_timeout(Duration::from_secs(20)).expect("hung (or panicked: see its output above)")
+}
+
+/// A service made and closed again: its static config's bytes and its dynamic config's path,
+/// which the test checks against the segment iceoryx2 really creates.
+fn made_and_closed(root: &Root, leaf: Leaf) -> (Vec<u8>, PathBuf) {
+    let node = root.node();
+    let name = services::service_name("rig", leaf).unwrap();
+    let service = node.service_builder(&name).publish_subscribe::<u64>().open_or_create().unwrap();
+    let path = static_config_path(&root.config, &service_hash("rig", leaf).unwrap());
+    let bytes = std::fs::read(&path).unwrap();
+    let id = dynamic::unique_service_id(&bytes).expect("iceoryx2's static config names its id");
+    let segment = dynamic::dynamic_config_path(&root.config, id).unwrap().expect("found in /dev/shm");
+    let meta = std::fs::metadata(&segment).unwrap();
+    assert!(meta.len() > 0, "a live service's dynamic config is sized");
+    drop(service);
+    drop(node);
+    assert!(!segment.exists() && !path.exists(), "the last user removes the service");
+    (bytes, segment)
+}
+
+#[test]
+fn the_dynamic_config_path_is_the_segment_iceoryx2_creates() {
+    let root = Root::new("dynpath");
+    let (bytes, segment) = made_and_closed(&root, Leaf::Status);
+    let parsed: iceoryx2::service::static_config::StaticConfig =
+        toml::from_str(std::str::from_utf8(&bytes).unwrap()).unwrap();
+    // iceoryx2's own name for the segment, with the prefix, type hash and suffix around it.
+    let id = parsed.unique_service_id();
+    let name = iceoryx2::testing::dynamic_config_name(id);
+    let file = segment.file_name().unwrap().as_bytes();
+    let g = &root.config.global;
+    let tail = [b"_", name.as_bytes(), g.service.dynamic_config_storage_suffix.as_bytes()].concat();
+    assert!(file.starts_with(g.prefix.as_bytes()) && file.ends_with(&tail), "{}", segment.display());
+    let value = u128::from_str_radix(&id.to_string(), 16).unwrap();
+    assert!(dynamic::is_dynamic_config_name(&root.config, value, file));
+    // Another id, another prefix, a middle part that is no type hash: not that segment.
+    assert!(!dynamic::is_dynamic_config_name(&root.config, value + 1, file));
+    let other = services::config_with(Some("scraper_test_stale_other_"), None).unwrap();
+    assert!(!dynamic::is_dynamic_config_name(&other, value, file));
+    let short = [g.prefix.as_bytes(), b"abc", &tail].concat();
+    assert!(!dynamic::is_dynamic_config_name(&root.config, value, &short));
+    assert_eq!(dynamic::unique_service_id(b"not = 'a static config'"), None);
+}
+
+#[test]
+fn an_unsized_dynamic_config_of_a_dead_creator_is_removed_without_hanging() {
+    let root = Root::new("unsized");
+    let (bytes, segment) = made_and_closed(&root, Leaf::Control);
+    // What a creator killed between `shm_open` and `ftruncate` of the dynamic config leaves: the
+    // finalised static config (0400) and a zero-sized segment in mode 0200.
+    let path = static_config_path(&root.config, &service_hash("rig", Leaf::Control).unwrap());
+    OpenOptions::new().write(true).create_new(true).mode(0o400).open(&path).unwrap();
+    std::fs::write(&path, &bytes).unwrap();
+    OpenOptions::new().write(true).create_new(true).mode(0o200).open(&segment).unwrap();
+    std::fs::set_permissions(&segment, std::os::unix::fs::PermissionsExt::from_mode(0o200)).unwrap();
+    std::fs::set_permissions(&path, std::os::unix::fs::PermissionsExt::from_mode(0o400)).unwrap();
+    assert_eq!(std::fs::metadata(&segment).unwrap().len(), 0);
+
+    // A creator still at work (alive, its tag made) is left alone.
+    let creator = root.node();
+    let hash = service_hash("rig", Leaf::Control).unwrap();
+    let tag = service_tag_path(&root.config, creator.id().value(), &hash);
+    OpenOptions::new().write(true).create_new(true).mode(0o600).open(&tag).unwrap();
+    let config = root.config.clone();
+    let sweep = within_20_s(move || remove_half_made(&config, "rig").unwrap());
+    assert!(sweep.removed.is_empty(), "{sweep:?}");
+    assert_eq!(sweep.kept.len(), 1, "{sweep:?}");
+    assert_eq!(sweep.kept[0].why, Kept::HeldByNode { pid: Some(std::process::id()) });
+    assert!(segment.exists() && path.exists());
+
+    // Once it is gone, both go (no dead node's tag is left to iceoryx2's cleanup), and the name
+    // can be created and opened again instead of hanging.
+    std::fs::remove_file(&tag).unwrap();
+    drop(creator);
+    let config = root.config.clone();
+    let sweep = within_20_s(move || remove_half_made(&config, "rig").unwrap());
+    assert_eq!(sweep.removed, vec![segment.clone(), path.clone()]);
+    assert_eq!(sweep.services_removed, 1);
+    assert!(!segment.exists() && !path.exists());
+    let config = root.config.clone();
+    within_20_s(move || {
+        let node = NodeBuilder::new().config(&config).create::<ipc::Service>().unwrap();
+        let name = services::service_name("rig", Leaf::Control).unwrap();
+        let _made = node.service_builder(&name).publish_subscribe::<u64>().open_or_create().unwrap();
+        node.service_builder(&name).publish_subscribe::<u64>().open().expect("opens");
+    });
+}

@@ -305,11 +305,12 @@ pub fn run(
 ) -> Result<NodeReport, BusError> {
     opts.validate()?;
     let config = services::config()?;
+    // Before the node scan: iceoryx2's dead-node cleanup hangs on an unsized dynamic config.
+    let half_made_removed = stale::remove_half_made(&config, &opts.instance)?.services_removed;
     let (alive, dead_nodes_cleaned) = scan_nodes(&config, &opts.instance)?;
     if let Some(pid) = alive {
         return Err(BusError::AlreadyRunning { instance: opts.instance.clone(), pid: Some(pid) });
     }
-    let half_made_removed = stale::remove_half_made(&config, &opts.instance)?.removed.len() as u64;
     let name = NodeName::new(&node_name(&opts.instance))
         .map_err(|e| BusError::iceoryx(format!("node name for `{}`", opts.instance), e))?;
     let node = NodeBuilder::new()
