@@ -558,8 +558,10 @@ fn two_nodes_started_at_once_leave_exactly_one() {
 }
 
 /// A node killed while it creates its services leaves a service half made (its static config
-/// never finalised), which iceoryx2's dead-node cleanup does not cover; the next node proves
-/// the creator dead and removes it (`bus::stale`, bug 6), so no kill blocks the instance.
+/// never finalised, which iceoryx2's dead-node cleanup does not cover, or its dynamic config's
+/// segment never sized, on which that cleanup waits forever); the next node proves the creator
+/// dead and removes it before the node scan (`bus::stale`, bug 6), so no kill blocks the
+/// instance.
 #[test]
 fn a_node_killed_during_start_up_does_not_block_the_next() {
     let _serial = timing_lock();
