@@ -12,7 +12,8 @@
 //! finalisation and before it created the dynamic config is covered by the dead-node cleanup
 //! (it removes a service without dynamic config completely); one killed between creating the
 //! dynamic config's segment and sizing it leaves a zero-sized segment on which iceoryx2 waits
-//! forever, the dead-node cleanup included ([`dynamic`]).
+//! forever, the dead-node cleanup included ([`dynamic`]). Before any service, the first node of
+//! a domain creates iceoryx2's node counter; a kill then leaves it unfinished ([`mgmt`]).
 //!
 //! [`remove_half_made`] removes such a locked file of one of the instance's services, or such
 //! a zero-sized segment of a finalised one (with the static config when no dead node's tag
@@ -73,7 +74,7 @@ pub enum Kept {
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct Sweep {
     /// The files removed (their creators were dead): locked static configs, unsized dynamic
-    /// configs' segments and their static configs.
+    /// configs' segments and their static configs, an unfinished node counter ([`mgmt`]).
     pub removed: Vec<PathBuf>,
     /// How many services those files were of.
     pub services_removed: u64,
@@ -137,6 +138,11 @@ pub fn service_tag_path(config: &Config, node_id: u128, hash: &ServiceHash) -> P
 /// reports the ones left in place.
 pub fn remove_half_made(config: &Config, instance: &str) -> Result<Sweep, BusError> {
     let mut sweep = Sweep::default();
+    if let Some(path) = mgmt::mgmt_path(config)?
+        && mgmt::remove_unfinished(config)?
+    {
+        sweep.removed.push(path);
+    }
     for leaf in LEAVES {
         let hash = service_hash(instance, leaf)?;
         let path = static_config_path(config, &hash);
@@ -305,6 +311,8 @@ fn holders(config: &Config, hash: &ServiceHash) -> Result<Holders, BusError> {
 
 #[path = "stale_dynamic.rs"]
 pub mod dynamic;
+#[path = "stale_mgmt.rs"]
+pub mod mgmt;
 
 #[cfg(test)]
 #[path = "stale_tests.rs"]

@@ -243,3 +243,26 @@ fn an_unsized_dynamic_config_of_a_dead_creator_is_removed_without_hanging() {
         node.service_builder(&name).publish_subscribe::<u64>().open().expect("opens");
     });
 }
+
+#[test]
+fn an_unfinished_node_counter_is_removed_once_the_creation_timeout_passed() {
+    let root = Root::new("mgmt");
+    drop(root.node());
+    let path = mgmt::mgmt_path(&root.config).unwrap().expect("the first node made the counter");
+    assert!(mgmt::is_mgmt_name(&root.config, path.file_name().unwrap().as_bytes()));
+    // A finished one (mode 0666, sized) is iceoryx2's: untouched.
+    assert!(!mgmt::remove_unfinished(&root.config).unwrap());
+    assert!(path.exists());
+    // What a first node killed between `shm_open` and `ftruncate` leaves: zero-sized, mode 0200.
+    std::fs::remove_file(&path).unwrap();
+    OpenOptions::new().write(true).create_new(true).mode(0o200).open(&path).unwrap();
+    std::fs::set_permissions(&path, std::os::unix::fs::PermissionsExt::from_mode(0o200)).unwrap();
+    let config = root.config.clone();
+    let sweep = within_20_s(move || remove_half_made(&config, "rig").unwrap());
+    assert_eq!(sweep.removed, vec![path.clone()]);
+    let config = root.config.clone();
+    within_20_s(move || drop(NodeBuilder::new().config(&config).create::<ipc::Service>().unwrap()));
+    assert!(std::fs::metadata(&path).unwrap().len() > 0, "a new counter");
+    let other = services::config_with(Some("scraper_test_stale_other_"), None).unwrap();
+    assert!(!mgmt::is_mgmt_name(&other, path.file_name().unwrap().as_bytes()));
+}
