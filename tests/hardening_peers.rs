@@ -37,10 +37,11 @@ fn timing_lock() -> std::sync::MutexGuard<'static, ()> {
 const RUN_TRIPPED: u8 = 4;
 const TRIP_WATCHDOG: u8 = 6;
 
-/// The iceoryx2 prefix of one test: the same in every run, so that a run cleans what an earlier,
-/// interrupted one left (the instance names differ per run).
+/// The iceoryx2 prefix of one test of this process: concurrent runs of the suite (several
+/// worktrees, repeated runs) do not meet, nor does the teardown of one, which deletes every file
+/// under its prefix, delete the files of another's live nodes.
 fn prefix(tag: &str) -> String {
-    format!("hp_{tag}_")
+    format!("hp_{tag}_{}_", std::process::id())
 }
 
 /// Cleans the stale resources of the dead nodes under `prefix` (every process of the test is
