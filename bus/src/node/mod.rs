@@ -1,8 +1,8 @@
 //! The real-time node: one process per instance that owns the simulation and its services.
 //!
-//! Start-up (allowed to allocate and block): refuse when a live node serves the instance, clean
-//! the stale resources of dead nodes and the half-made services of dead creators
-//! ([`crate::stale`]), create the services and ports with every capacity fixed, start the
+//! Start-up (allowed to allocate and block): remove what creators killed mid-creation left half
+//! made ([`crate::stale`]; before the node scan, which would hang on some of it), refuse when a
+//! live node serves the instance, clean the stale resources of dead nodes, create the services and ports with every capacity fixed, start the
 //! helper thread and the writer thread (recording header written here), ask for
 //! SCHED_FIFO, mlockall and a pinned core. Then the loop of [`tick`]: latch → step → publish →
 //! notify → record, paced by the time mode.
