@@ -10,6 +10,7 @@ use std::time::Duration;
 /// An iceoryx2 root of the test's own, removed at the end.
 struct Root {
     dir: PathBuf,
+    prefix: String,
     config: Config,
 }
 
@@ -21,7 +22,7 @@ impl Root {
         let mut config = services::config_with(Some(&prefix), Some(dir.to_str().unwrap())).unwrap();
         // HangsInCreation within 50 ms instead of 1 s.
         config.global.creation_timeout = Duration::from_millis(50);
-        Self { dir, config }
+        Self { dir, prefix, config }
     }
 
     /// What a creator killed after its exclusive create of the static config leaves.
@@ -40,6 +41,12 @@ impl Root {
 impl Drop for Root {
     fn drop(&mut self) {
         let _ = std::fs::remove_dir_all(&self.dir);
+        // The shared memory under the test's prefix (the node counter stays otherwise).
+        for e in std::fs::read_dir(dynamic::SHM_DIR).into_iter().flatten().flatten() {
+            if e.file_name().as_bytes().starts_with(self.prefix.as_bytes()) {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
     }
 }
 
