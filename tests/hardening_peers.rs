@@ -37,10 +37,11 @@ fn timing_lock() -> std::sync::MutexGuard<'static, ()> {
 const RUN_TRIPPED: u8 = 4;
 const TRIP_WATCHDOG: u8 = 6;
 
-/// The iceoryx2 prefix of one test: the same in every run, so that a run cleans what an earlier,
-/// interrupted one left (the instance names differ per run).
+/// The iceoryx2 prefix of one test of this process: concurrent runs of the suite (several
+/// worktrees, repeated runs) do not meet, nor does the teardown of one, which deletes every file
+/// under its prefix, delete the files of another's live nodes.
 fn prefix(tag: &str) -> String {
-    format!("hp_{tag}_")
+    format!("hp_{tag}_{}_", std::process::id())
 }
 
 /// Cleans the stale resources of the dead nodes under `prefix` (every process of the test is
@@ -558,8 +559,10 @@ fn two_nodes_started_at_once_leave_exactly_one() {
 }
 
 /// A node killed while it creates its services leaves a service half made (its static config
-/// never finalised), which iceoryx2's dead-node cleanup does not cover; the next node proves
-/// the creator dead and removes it (`bus::stale`, bug 6), so no kill blocks the instance.
+/// never finalised, which iceoryx2's dead-node cleanup does not cover, or its dynamic config's
+/// segment never sized, on which that cleanup waits forever); the next node proves the creator
+/// dead and removes it before the node scan (`bus::stale`, bug 6), so no kill blocks the
+/// instance.
 #[test]
 fn a_node_killed_during_start_up_does_not_block_the_next() {
     let _serial = timing_lock();

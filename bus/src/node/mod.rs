@@ -1,13 +1,13 @@
 //! The real-time node: one process per instance that owns the simulation and its services.
 //!
-//! Start-up (allowed to allocate and block): refuse when a live node serves the instance, clean
-//! the stale resources of dead nodes and the half-made services of dead creators
-//! ([`crate::stale`]), create the services and ports with every capacity fixed, start the
-//! helper thread and the writer thread (recording header written here), ask for
-//! SCHED_FIFO, mlockall and a pinned core. Then the loop of [`pipeline`]: named stages run in
-//! order each tick (timeline → controller intake → operator intake → step → publish → recording
-//! → snapshot), paced by the [`pacer`] on a [`clock`]; everything it counts is one
-//! [`LoopCounters`].
+//! Start-up (allowed to allocate and block): remove what processes killed mid-creation left half
+//! made ([`crate::stale_shm`], [`crate::stale`]; before the node scan, which would hang on some
+//! of it), refuse when a live node serves the instance, clean the stale resources of dead nodes,
+//! create the services and ports with every capacity fixed, start the helper thread and the
+//! writer thread (recording header written here), ask for SCHED_FIFO, mlockall and a pinned
+//! core. Then the loop of [`pipeline`]: named stages run in order each tick (timeline →
+//! controller intake → operator intake → step → publish → recording → snapshot), paced by the
+//! [`pacer`] on a [`clock`]; everything it counts is one [`LoopCounters`].
 //!
 //! # Tick semantics
 //!
@@ -169,11 +169,12 @@ pub fn run(
     let config = services::config()?;
     // First: an abandoned empty segment would hang every iceoryx2 call below.
     let empty_segments_removed = crate::stale_shm::remove_abandoned(&config).len() as u64;
+    // Before the node scan: iceoryx2's dead-node cleanup hangs on an unsized dynamic config.
+    let half_made_removed = stale::remove_half_made(&config, &opts.instance)?.services_removed;
     let (alive, dead_nodes_cleaned) = scan_nodes(&config, &opts.instance)?;
     if let Some(pid) = alive {
         return Err(BusError::AlreadyRunning { instance: opts.instance.clone(), pid: Some(pid) });
     }
-    let half_made_removed = stale::remove_half_made(&config, &opts.instance)?.removed.len() as u64;
     let name = NodeName::new(&node_name(&opts.instance))
         .map_err(|e| BusError::iceoryx(format!("node name for `{}`", opts.instance), e))?;
     let node = NodeBuilder::new()
