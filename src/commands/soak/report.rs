@@ -12,6 +12,8 @@ use bus::wire::Status;
 use serde::Serialize;
 use std::path::Path;
 
+/// How long a restarted controller is given to start up before its resources are judged (s).
+const CONTROLLER_SETTLE_S: f64 = 5.0;
 /// RSS growth allowed after warm-up (KiB).
 pub const RSS_GROWTH_LIMIT_KIB: u64 = 1024;
 /// With FIFO at 1 kHz: misses allowed, and the p99 lateness limit.
@@ -172,11 +174,13 @@ impl Report {
         let warm_up = (0.2 * self.duration_s).max(10.0);
         for process in ["node", "controller", "gateway"] {
             let pts: Vec<&ResourcePoint> = self.resources.iter().filter(|r| r.process == process).collect();
-            // The controller is restarted by the watchdog check: judge its last life only.
+            // The controller is restarted by the watchdog check: judge its last life only, once
+            // it has started up (a Python controller is still importing and connecting for a
+            // second or more after its start; its first descriptors are not growth).
             let pts: Vec<&ResourcePoint> = match process {
                 "controller" => {
                     let restart = self.checks.iter().any(|c| c.name.starts_with("watchdog"));
-                    let from = if restart { 0.7 * self.duration_s + 1.0 } else { 0.0 };
+                    let from = if restart { 0.7 * self.duration_s + CONTROLLER_SETTLE_S } else { 0.0 };
                     pts.into_iter().filter(|p| p.t_s >= from).collect()
                 }
                 _ => pts,
