@@ -97,10 +97,10 @@ mod tests {
     #[test]
     fn trip_cause_names_follow_the_wire_codes() {
         for (i, name) in TRIP_CAUSES.iter().enumerate() {
-            let kind = sim_core::switchgear::TripKind::from_code(i as u8 + 1).expect("a code");
+            let kind = bus::catalog::TripKind::from_code(i as u8 + 1).expect("a code");
             assert_eq!(kind.name(), *name);
         }
-        assert!(sim_core::switchgear::TripKind::from_code(TRIP_CAUSES.len() as u8 + 1).is_none());
+        assert!(bus::catalog::TripKind::from_code(TRIP_CAUSES.len() as u8 + 1).is_none());
     }
 
     #[test]

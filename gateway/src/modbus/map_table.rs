@@ -2,6 +2,8 @@
 //! `--print-map` and `docs/modbus.md` follow.
 
 use super::map::*;
+use bus::catalog::{CATALOGUE, FaultKind};
+use bus::convert::fault_code;
 
 struct B(Vec<Entry>);
 
@@ -183,9 +185,11 @@ pub(super) fn build() -> Vec<Entry> {
     );
     b.word(6, "watchdog_left_ms", Type::U16, "ms", "time before the node's watchdog trips the drives unless fed (--watchdog minus the time since the last command)", Point::WatchdogLeftMs);
     for d in DRIVE_RANGE {
-        b.word(7 + d as u16, &format!("trip{d}"), Type::U16, "", "trip code of drive: 0 none, 1 short_circuit, 2 overload, 3 asymmetry, 4 estop, 5 undervoltage, 6 watchdog", Point::TripCode(d));
+        let d_codes = format!("trip code of drive: 0 none, {}", trip_code_list());
+        b.word(7 + d as u16, &format!("trip{d}"), Type::U16, "", &d_codes, Point::TripCode(d));
     }
-    b.word(10, "fault_mask", Type::U16, "", "faults active (bit 0 U1 … 5 U6, 6 PS, 7 PL)", Point::FaultMask);
+    let bits = format!("faults active (bit {})", fault_list(|k| k.index()));
+    b.word(10, "fault_mask", Type::U16, "", &bits, Point::FaultMask);
     for (i, c) in CHANNELS.iter().enumerate() {
         let desc = format!("{} ({} per count)", c.description, fmt_scale(c.scale, c.unit));
         b.add(
@@ -255,7 +259,7 @@ pub(super) fn build() -> Vec<Entry> {
         Type::U16,
         1.0,
         "",
-        "with --allow-faults: 1 U1 … 6 U6, 7 PS, 8 PL (0 with clear = all)",
+        &format!("with --allow-faults: {} (0 with clear = all)", fault_list(|k| usize::from(fault_code(k)))),
         Point::FaultId,
     );
     h(
@@ -279,6 +283,16 @@ pub(super) fn build() -> Vec<Entry> {
         Point::FaultCommand,
     );
     b.0
+}
+
+/// The catalogue as `n ID, …` (the numbers from `number`): written from it, never by hand.
+fn fault_list(number: impl Fn(FaultKind) -> usize) -> String {
+    CATALOGUE.iter().map(|f| format!("{} {}", number(f.kind), f.id)).collect::<Vec<_>>().join(", ")
+}
+
+/// The trip codes as `1 short_circuit, …`.
+fn trip_code_list() -> String {
+    trip_causes().map(|(c, n)| format!("{c} {n}")).collect::<Vec<_>>().join(", ")
 }
 
 fn fmt_scale(scale: f64, unit: &str) -> String {
