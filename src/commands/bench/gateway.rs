@@ -80,20 +80,7 @@ impl Drop for Procs {
 
 fn start(config: &std::path::Path, tag: &str, seconds: u64, node_args: &[&str]) -> Result<Procs> {
     let instance = format!("bench-gw-{tag}-{}", std::process::id());
-    let node = Command::new(std::env::current_exe()?)
-        .args(["run", "--instance", &instance, "--json", "--duration", &format!("{seconds}s"), "--config"])
-        .arg(config)
-        .args(node_args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .context("cannot start the node")?;
-    let t0 = Instant::now();
-    while Bus::open(&instance).and_then(|b| b.ticks().map(|_| ())).is_err() {
-        anyhow::ensure!(t0.elapsed() < Duration::from_secs(30), "the node did not come up");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    let node = super::node::spawn_node(config, &instance, seconds, node_args)?;
     let mut gateway = Command::new(std::env::current_exe()?)
         .args(["gateway", "modbus", "--instance", &instance, "--listen", "127.0.0.1:0"])
         .stdin(Stdio::null())

@@ -7,12 +7,35 @@ use anyhow::{Context, Result, bail};
 use bus::client::Bus;
 use bus::rt::monotonic_ns;
 use hdrhistogram::Histogram;
-use std::process::{Command, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 pub fn quantiles_us(h: &Histogram<u64>) -> serde_json::Value {
     let q = |p: f64| h.value_at_quantile(p) as f64 / 1e3;
     serde_json::json!({"p50": q(0.5), "p99": q(0.99), "p99_9": q(0.999), "max": h.max() as f64 / 1e3, "samples": h.len()})
+}
+
+/// Starts `scraper-sim run --json` on `instance` for `seconds` (plus `extra` arguments) and
+/// waits until its bus answers; the node's JSON report comes on its stdout when it ends.
+pub fn spawn_node(config: &std::path::Path, instance: &str, seconds: u64, extra: &[&str]) -> Result<Child> {
+    let mut child = Command::new(std::env::current_exe()?)
+        .args(["run", "--instance", instance, "--json", "--duration", &format!("{seconds}s"), "--config"])
+        .arg(config)
+        .args(extra)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .context("cannot start the node")?;
+    let t0 = Instant::now();
+    while Bus::open(instance).and_then(|b| b.ticks().map(|_| ())).is_err() {
+        if t0.elapsed() > Duration::from_secs(30) {
+            let _ = child.kill();
+            bail!("the node did not come up");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    Ok(child)
 }
 
 /// Runs the whole comparison; `seconds` per measurement.
@@ -22,35 +45,9 @@ pub fn compare(config: &std::path::Path, seconds: u64) -> Result<serde_json::Val
     let bare_pair = super::bare_pair::measure(ticks, 1_000_000)?;
 
     let instance = format!("bench-{}", std::process::id());
-    let mut child = Command::new(std::env::current_exe()?)
-        .args([
-            "run",
-            "--instance",
-            &instance,
-            "--json",
-            "--duration",
-            &format!("{}s", seconds + 3),
-            "--config",
-        ])
-        .arg(config)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .context("cannot start the node")?;
+    let child = spawn_node(config, &instance, seconds + 3, &[])?;
     let t0 = Instant::now();
-    let bus = loop {
-        if let Ok(b) = Bus::open(&instance)
-            && b.ticks().is_ok()
-        {
-            break b;
-        }
-        if t0.elapsed() > Duration::from_secs(30) {
-            let _ = child.kill();
-            bail!("the node did not come up");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    };
+    let bus = Bus::open(&instance)?;
     let samples = bus.samples(1024)?;
     let ticks_l = bus.ticks()?;
     while samples.try_recv()?.is_some() {}
