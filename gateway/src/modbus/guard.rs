@@ -133,6 +133,10 @@ impl<S> Guard<S> {
         while self.out.len() - self.out_parsed > MBAP_LEN {
             let f = &mut self.out[self.out_parsed..];
             let total = MBAP_LEN - 1 + usize::from(u16::from_be_bytes([f[4], f[5]]));
+            if f.len() < total {
+                // The rest of this answer comes with a later write.
+                break;
+            }
             let txid = u16::from_be_bytes([f[0], f[1]]);
             if f[7] == 0x80 | BAD_COIL_FC && self.rewritten.front() == Some(&txid) {
                 f[7] = 0x85;
