@@ -7,14 +7,17 @@
 use crate::error::GatewayError;
 use crate::image::Image;
 use bus::client::Bus;
+use bus::rt::monotonic_ns;
 use bus::wire::{ControlCommand, DRIVES, FOR_NEXT_TICK, GatewayStatus, HmiReply, HmiRequest};
 use crossbeam_channel::{Receiver, RecvTimeoutError, Sender};
 use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering::Relaxed};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
-/// How long the link waits for the node's reply to an operator request.
-pub const HMI_TIMEOUT: Duration = Duration::from_millis(500);
+/// How long the link waits for the node's reply to an operator request (it answers on its next
+/// tick). Well below the node's 100 ms watchdog: the link's one thread sends the heartbeat
+/// frames too, and a wait for a lost reply must not starve them.
+pub const HMI_TIMEOUT: Duration = Duration::from_millis(50);
 /// How often the counters are published.
 const STATUS_PERIOD: Duration = Duration::from_millis(100);
 
@@ -251,18 +254,6 @@ impl Ports {
             _pad: 0,
         }
     }
-}
-
-/// CLOCK_MONOTONIC, ns (comparable with the node's `wall_time_ns`).
-pub fn monotonic_ns() -> u64 {
-    let mut ts = libc_timespec();
-    // SAFETY: a valid pointer to a timespec.
-    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
-}
-
-fn libc_timespec() -> libc::timespec {
-    libc::timespec { tv_sec: 0, tv_nsec: 0 }
 }
 
 /// A sender that never blocks: a full queue means the bus thread is stuck, and the request is
