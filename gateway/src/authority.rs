@@ -6,7 +6,7 @@
 //!   from the others are refused ([`Refused::Busy`]).
 //! - The watchdog is fed only while the owner's heartbeat moves: the gateway sends the node a
 //!   command when an output changes and each time the heartbeat changes, never on its own.
-//! - E-stop is not an output: it is taken from any peer ([`Authority::estop_allowed`]).
+//! - E-stop is not an output: it is taken from any peer, owner or not.
 //!
 //! Time is passed in (ns on any monotonic clock), so that the rules are tested without sleeping.
 
@@ -98,11 +98,6 @@ impl Authority {
             self.heartbeat = None;
         }
     }
-
-    /// E-stop is taken from anyone, owner or not.
-    pub fn estop_allowed(&self, _peer: PeerId) -> bool {
-        true
-    }
 }
 
 #[cfg(test)]
@@ -120,7 +115,6 @@ mod tests {
         assert_eq!(a.owner(MS), Some(1));
         a.disconnect(1);
         assert_eq!(a.claim(2, 2 * MS), Ok(()));
-        assert!(a.estop_allowed(1));
     }
 
     #[test]

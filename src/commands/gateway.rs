@@ -92,7 +92,6 @@ pub fn run(args: &GatewayArgs) -> Result<()> {
     opts.watchdog_ns = duration("--watchdog", &a.watchdog)?.as_nanos() as u64;
     opts.limits.idle_timeout = duration("--idle-timeout", &a.idle_timeout)?;
     opts.limits.frame_timeout = duration("--frame-timeout", &a.frame_timeout)?;
-    anyhow::ensure!(a.max_clients >= 1, "--max-clients must be at least 1");
     let r = modbus::run(&opts, |addr| {
         println!(
             "modbus gateway for instance {} listening on {addr} (unit id {})",

@@ -184,7 +184,7 @@ pub fn write_coils(
     }
     let mut effects = Vec::new();
     // E-stop from anyone, before any ownership check.
-    if points.iter().any(|(p, v)| *p == Point::Estop && *v) && core.authority.estop_allowed(peer) {
+    if points.iter().any(|(p, v)| *p == Point::Estop && *v) {
         effects.push(Effect::Operator(Box::new(op(HMI_ESTOP))));
     }
     if points.iter().any(|(p, _)| *p != Point::Estop) {
