@@ -63,7 +63,8 @@ fn addr_of(name: &str) -> Result<u16> {
 }
 
 struct Procs {
-    node: Child,
+    /// Taken by a measurement that waits for the node's report.
+    node: Option<Child>,
     gateway: Child,
     addr: SocketAddr,
     instance: String,
@@ -71,7 +72,7 @@ struct Procs {
 
 impl Drop for Procs {
     fn drop(&mut self) {
-        for c in [&mut self.gateway, &mut self.node] {
+        for c in std::iter::once(&mut self.gateway).chain(self.node.as_mut()) {
             let _ = c.kill();
             let _ = c.wait();
         }
@@ -97,7 +98,7 @@ fn start(config: &std::path::Path, tag: &str, seconds: u64, node_args: &[&str]) 
     let Some(addr) = line.split_whitespace().find_map(|w| w.parse().ok()) else {
         bail!("the gateway did not say where it listens: {line}");
     };
-    Ok(Procs { node, gateway, addr, instance })
+    Ok(Procs { node: Some(node), gateway, addr, instance })
 }
 
 fn round_trips(addr: SocketAddr, n: usize) -> Result<Histogram<u64>> {
@@ -167,11 +168,16 @@ fn lateness_with_clients(config: &std::path::Path, seconds: u64, clients: usize)
         })
         .collect();
     let mut p = p;
-    let node = std::mem::replace(&mut p.node, Command::new("true").spawn()?);
-    let out = node.wait_with_output()?;
+    let out = p.node.take().context("the node")?.wait_with_output()?;
     stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    // Every client must have polled through the run, or the figure is not of `clients` clients.
+    let least = seconds * 100 / 2;
     for t in threads {
-        let _ = t.join();
+        let polls = t.join().map_err(|_| anyhow::anyhow!("a polling client panicked"))??;
+        anyhow::ensure!(
+            polls >= least,
+            "a polling client read only {polls} times (at least {least} expected)"
+        );
     }
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap_or_default();
     Ok(v["lateness"]["p99_ns"].as_f64().unwrap_or(f64::NAN) / 1e3)
