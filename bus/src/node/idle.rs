@@ -9,14 +9,12 @@ use super::view;
 use crate::convert::{self, HmiAction};
 use crate::node::clock::Clock;
 use crate::node::events::emit;
+use crate::node::lockstep::IDLE_NAP_NS;
 use crate::node::operator_intake::When;
 use crate::node::ports::{HmiActive, reply_refused};
 use crate::wire::*;
 use sim_core::command::ControlMode;
 use std::sync::atomic::Ordering;
-
-/// How long the paused loop sleeps between two looks at the HMI and the controller.
-const IDLE_NAP_NS: u64 = 1_000_000;
 
 impl<C: Clock> Loop<'_, C> {
     /// One look at the HMI and the controller while paused, then a nap.

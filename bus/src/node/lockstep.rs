@@ -12,7 +12,9 @@ const FAST_NAP_NS: u64 = 20_000;
 const SLOW_NAP_NS: u64 = 200_000;
 /// After this long a wait naps [`IDLE_NAP_NS`].
 const SLOW_AFTER_NS: u64 = 50_000_000;
-const IDLE_NAP_NS: u64 = 1_000_000;
+/// The longest nap of an idle loop (paused, or a lockstep wait that drags on) between two
+/// looks at the HMI and the controller.
+pub(super) const IDLE_NAP_NS: u64 = 1_000_000;
 
 /// One wait at a time, and the streak of timeouts across waits.
 #[derive(Debug)]

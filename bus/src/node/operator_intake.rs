@@ -45,7 +45,11 @@ impl Default for OperatorIntake {
 impl OperatorIntake {
     /// At the start of tick `k`: latches the commands held while idle (answered after the step),
     /// but those whose client has given up by calendar time `unix_ns` are refused instead.
-    pub fn latch_held(&mut self, k: u64, unix_ns: u64, batch: &mut Batch) {
+    pub fn latch_held(&mut self, k: u64, unix_ns: impl Fn() -> u64, batch: &mut Batch) {
+        if self.held.is_empty() {
+            return;
+        }
+        let unix_ns = unix_ns();
         for (req, c) in self.held.drain(..) {
             if let Err(e) = convert::check_expiry(req.payload(), unix_ns) {
                 reply_refused(&req, k, e.code(), &e);
@@ -60,8 +64,8 @@ impl OperatorIntake {
 
     /// Takes requests for tick `k` (the next to step) until one is the node's own, which it
     /// returns; `None` when there is none left (or, during a tick, the tick takes no more).
-    /// `sim_now_ns`: the sim time the requests take effect at; `unix_ns`: calendar time now, for
-    /// their expiry; `afap`: the pace is afap (remote control is refused).
+    /// `sim_now_ns`: the sim time the requests take effect at; `unix_ns`: calendar time, read
+    /// for a request's expiry when one has arrived; `afap`: the pace is afap (remote control is refused).
     #[allow(clippy::too_many_arguments)]
     pub fn next(
         &mut self,
@@ -69,7 +73,7 @@ impl OperatorIntake {
         when: When,
         k: u64,
         sim_now_ns: u64,
-        unix_ns: u64,
+        unix_ns: impl Fn() -> u64,
         afap: bool,
         batch: &mut Batch,
         counters: &mut LoopCounters,
@@ -83,7 +87,7 @@ impl OperatorIntake {
                 Ok(None) | Err(_) => return None,
             };
             counters.hmi_requests += 1;
-            match convert::received_action(req.payload(), sim_now_ns, unix_ns) {
+            match convert::received_action(req.payload(), sim_now_ns, unix_ns()) {
                 Ok(HmiAction::Command(c))
                     if afap && matches!(c, Command::SetControlMode(ControlMode::Remote)) =>
                 {

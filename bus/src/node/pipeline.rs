@@ -166,7 +166,7 @@ impl<'a, C: Clock> Loop<'a, C> {
         if let Some(edge) = self.control.watch(pace, k, wake_ns, expired, &mut self.batch) {
             self.health.note(edge.note);
         }
-        self.operator.latch_held(k, self.clock.unix_ns(), &mut self.batch);
+        self.operator.latch_held(k, || self.clock.unix_ns(), &mut self.batch);
         self.serve(When::Tick, k);
         self.timeline.play(k, &mut self.batch);
         self.control.latch(k, &mut self.batch);
@@ -208,7 +208,7 @@ impl<'a, C: Clock> Loop<'a, C> {
             when,
             k,
             self.sim.now_ns(),
-            self.clock.unix_ns(),
+            || self.clock.unix_ns(),
             self.pacer.afap(),
             &mut self.batch,
             &mut self.counters,

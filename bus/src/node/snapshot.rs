@@ -51,11 +51,12 @@ impl<'a> Snapshots<'a> {
     /// Takes the snapshot asked for (the state at the current tick boundary) and hands it to
     /// the writer.
     pub fn take(&mut self, sim: &mut Simulation) {
-        if !matches!(self.state, State::Requested(_)) {
-            return;
-        }
-        let State::Requested(req) = std::mem::replace(&mut self.state, State::Idle) else {
-            return;
+        let req = match std::mem::replace(&mut self.state, State::Idle) {
+            State::Requested(req) => req,
+            other => {
+                self.state = other;
+                return;
+            }
         };
         let tick = sim.tick();
         // The one allocation of the loop thread: a clone of the state, asked for by an operator.
