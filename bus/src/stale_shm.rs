@@ -20,14 +20,11 @@
 //! after a first cleaner removed the old one.
 
 use crate::services::Config;
+use crate::stale::dynamic::{SHM_DIR, is_ours};
 use iceoryx2::prelude::SemanticString;
-use std::fs::{self, File, OpenOptions};
-use std::os::fd::AsRawFd;
+use std::fs::{self, OpenOptions};
 use std::os::unix::fs::MetadataExt;
 use std::path::{Path, PathBuf};
-
-/// Where POSIX shared memory lives on Linux.
-const SHM_DIR: &str = "/dev/shm";
 
 /// Removes the abandoned empty segments of `config` (those named with its global prefix);
 /// returns the paths removed. Call it before iceoryx2 opens anything: before a node is created.
@@ -48,18 +45,13 @@ fn remove_abandoned_prefixed(prefix: &[u8]) -> Vec<PathBuf> {
 
 /// Empty, not readable by its owner (iceoryx2 makes it readable once initialised), ours.
 fn is_unfinished(m: &fs::Metadata) -> bool {
-    m.file_type().is_file() && m.len() == 0 && m.mode() & 0o400 == 0 && m.uid() == current_uid()
-}
-
-fn current_uid() -> u32 {
-    // SAFETY: getuid has no preconditions and cannot fail.
-    unsafe { libc::getuid() }
+    m.file_type().is_file() && m.len() == 0 && m.mode() & 0o400 == 0 && is_ours(m)
 }
 
 fn remove_if_abandoned(path: &Path) -> bool {
     // Write access is what the segment's owner has while it is unfinished.
     let Ok(file) = OpenOptions::new().write(true).open(path) else { return false };
-    if !lock_exclusive(&file) {
+    if file.try_lock().is_err() {
         return false;
     }
     let (Ok(held), Ok(now)) = (file.metadata(), fs::symlink_metadata(path)) else { return false };
@@ -69,11 +61,6 @@ fn remove_if_abandoned(path: &Path) -> bool {
     }
     fs::remove_file(path).is_ok()
     // The lock goes with `file`.
-}
-
-fn lock_exclusive(file: &File) -> bool {
-    // SAFETY: the descriptor is open for the lifetime of `file`.
-    unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) == 0 }
 }
 
 /// Whether a process other than this one has `path` open (every /proc/<pid>/fd it can read).
@@ -97,6 +84,7 @@ fn open_elsewhere(path: &Path) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::fs::File;
     use std::os::unix::fs::PermissionsExt;
 
     fn segment(name: &str, mode: u32, bytes: &[u8]) -> PathBuf {
