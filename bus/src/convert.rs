@@ -66,10 +66,6 @@ pub enum WireError {
     InvalidText {
         why: &'static str,
     },
-    /// A request kind that a later step implements.
-    NotSupported {
-        what: &'static str,
-    },
     /// An operator request without an expiry (`expires_unix_ns` 0).
     NoExpiry,
     /// An operator request received after its expiry: the client had given up on it.
@@ -86,7 +82,6 @@ impl WireError {
     /// The reason code on the wire.
     pub fn code(&self) -> u32 {
         match self {
-            Self::NotSupported { .. } => REASON_NOT_SUPPORTED,
             Self::Expired { .. } => REASON_EXPIRED,
             _ => REASON_INVALID,
         }
@@ -121,7 +116,6 @@ impl fmt::Display for WireError {
                 "unknown time mode {code}: allowed 0 realtime, 1 afap, 2 paused, 3 lockstep, 4 resume"
             ),
             Self::InvalidText { why } => f.write_str(why),
-            Self::NotSupported { what } => write!(f, "{what} is not supported by this node yet"),
             Self::NoExpiry => f.write_str("the request has no expiry (expires_unix_ns 0)"),
             Self::Expired { late_ns } => {
                 write!(f, "the request expired {} ms ago: the client has given up on it", late_ns / 1_000_000)

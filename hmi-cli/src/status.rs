@@ -94,8 +94,13 @@ pub fn fetch_gateway(instance: &str) -> Result<Option<GatewayStatus>> {
     Ok(sub.recv_timeout(Duration::from_millis(300))?)
 }
 
+/// The protocol a gateway speaks, by its wire code.
+fn protocol_name(code: u8) -> &'static str {
+    if code == GATEWAY_MODBUS { "modbus" } else { "unknown" }
+}
+
 pub fn gateway_json(g: &GatewayStatus) -> serde_json::Value {
-    serde_json::json!({"protocol": if g.protocol == GATEWAY_MODBUS { "modbus" } else { "unknown" },
+    serde_json::json!({"protocol": protocol_name(g.protocol),
         "port": g.port, "clients": g.clients, "max_clients": g.max_clients, "connections": g.connections,
         "requests": g.requests, "exceptions": g.exceptions, "dropped": g.dropped, "commands": g.commands,
         "owner": g.owner, "feeding": g.feeding == 1, "tick": g.tick})
@@ -175,7 +180,8 @@ pub fn run(cli: &Cli, timeout: Duration) -> Result<()> {
     );
     if let Some(g) = gateway {
         println!(
-            "gateway: modbus on port {}  clients {}/{}  requests {}  exceptions {}  dropped {}  owner {}  watchdog {}",
+            "gateway: {} on port {}  clients {}/{}  requests {}  exceptions {}  dropped {}  owner {}  watchdog {}",
+            protocol_name(g.protocol),
             g.port,
             g.clients,
             g.max_clients,

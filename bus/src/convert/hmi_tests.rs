@@ -14,7 +14,7 @@ fn hmi_requests_reject_bad_values() {
     assert_eq!(hmi_action(&play, 0), Ok(HmiAction::PlayScenario(3)));
     play.u64_args[0] = 9;
     assert!(matches!(hmi_action(&play, 0), Err(WireError::UnknownScenario { code: 9 })));
-    for bad in [f64::NAN, f64::INFINITY, -0.5, 2.5] {
+    for bad in [f64::NAN, f64::INFINITY, -0.5, MAX_LOAD + 0.5] {
         let e = hmi_action(&HmiRequest::set_load(bad, 0), 0).unwrap_err();
         assert_eq!(e.code(), REASON_INVALID, "{bad}");
     }
@@ -34,7 +34,7 @@ fn time_step_and_snapshot_requests() {
     assert_eq!(hmi_action(&r, 0), Ok(HmiAction::SetTime(TimeRequest::Realtime { speed: 1.0 })));
     r.f64_args[0] = 2.5;
     assert_eq!(hmi_action(&r, 0), Ok(HmiAction::SetTime(TimeRequest::Realtime { speed: 2.5 })));
-    for bad in [-1.0, 1001.0, f64::NAN] {
+    for bad in [-1.0, MAX_SPEED + 1.0, f64::NAN] {
         r.f64_args[0] = bad;
         assert_eq!(hmi_action(&r, 0).unwrap_err().code(), REASON_INVALID, "{bad}");
     }
