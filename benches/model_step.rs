@@ -32,6 +32,7 @@ fn bench(c: &mut Criterion) {
         k_z: 1.0,
         friction_lower: 0.3,
         material_kg_per_m: 461.54,
+        chain_faults: Default::default(),
     };
     c.bench_function("baseline: one plant derivative", |b| {
         b.iter(|| {

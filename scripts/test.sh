@@ -16,11 +16,24 @@ if ! command -v mbpoll >/dev/null 2>&1; then
     echo "test.sh: installing mbpoll for the Modbus gateway tests" >&2
     if [ "$(id -u)" = 0 ]; then apt-get update -qq && apt-get install -y -qq mbpoll; else sudo apt-get install -y -qq mbpoll; fi
 fi
+# The tunnel tests make two network namespaces joined by a veth pair (iproute2's `ip`) and a
+# throwaway CA for the TLS test (openssl); the OPC UA tests a
+# throwaway server certificate (openssl).
+for tool in ip:iproute2 openssl:openssl; do
+    if ! command -v "${tool%%:*}" >/dev/null 2>&1; then
+        echo "test.sh: installing ${tool#*:} for the tunnel tests" >&2
+        if [ "$(id -u)" = 0 ]; then apt-get update -qq && apt-get install -y -qq "${tool#*:}"; else sudo apt-get install -y -qq "${tool#*:}"; fi
+    fi
+done
 # The Python controller's tests run in .venv with the official iceoryx2 package (PyPI).
 scripts/setup-python.sh
 
 cargo build --release --workspace --all-targets
 cargo test --release --workspace
+
+# The Python package scraper_sim (python/, installed into .venv by setup-python.sh above): pytest
+# against the CLI just built, Dask on a LocalCluster included.
+.venv/bin/python -m pytest -q tests/python
 
 # The soak: node, scraper-ctl and a fault injector for 60 s; report in target/soak.
 target/release/scraper-sim soak --duration 60s --controller rust --fault-rate 4/min --seed 1 --report target/soak

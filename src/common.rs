@@ -47,11 +47,19 @@ pub struct NoSimulator(pub String);
 #[error("{0}")]
 pub struct Mismatch(pub String);
 
-/// 3 for no simulator, 1 for a verified mismatch, 2 for everything else (bad or damaged input,
-/// refused, unwritable output).
+/// Marks a run the user interrupted (Ctrl-C) that still finished its work for the part that ran
+/// (exit 130, as a shell reports SIGINT).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct Interrupted(pub String);
+
+/// 3 for no simulator, 1 for a verified mismatch, 130 for an interrupted run, 2 for everything
+/// else (bad or damaged input, refused, unwritable output).
 pub fn exit_code(e: &anyhow::Error) -> u8 {
     if e.downcast_ref::<NoSimulator>().is_some() {
         3
+    } else if e.downcast_ref::<Interrupted>().is_some() {
+        130
     } else if e.downcast_ref::<Mismatch>().is_some() {
         1
     } else {

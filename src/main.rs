@@ -4,7 +4,9 @@
 
 mod commands;
 mod common;
-mod dataset;
+mod mcap_export;
+// Dataset files live in their own crate, shared with the Python wheel.
+use scraper_dataset as dataset;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -24,6 +26,8 @@ enum Cmd {
     Batch(commands::batch::BatchArgs),
     /// Draw the paper's figures (M_gp, M_gn, v_n over time, healthy and faulty overlaid).
     Plot(commands::plot::PlotArgs),
+    /// List the fault catalogue: ids, targets, magnitude units, ranges and defaults.
+    Faults(commands::faults::FaultsArgs),
     /// Print the motor's steady-state data sheet from its equivalent circuit beside Table 3.
     Motor(commands::motor::MotorArgs),
     /// Run the real-time node on the iceoryx2 bus.
@@ -34,8 +38,14 @@ enum Cmd {
     Soak(commands::soak::SoakArgs),
     /// Protocol gateways in front of a node: `gateway modbus` (Modbus TCP).
     Gateway(commands::gateway::GatewayArgs),
+    /// Carry one instance's services to other hosts over Zenoh (run one on every host).
+    Tunnel(commands::tunnel::TunnelArgs),
     /// Measure model step cost, real-time factor and batch throughput.
     Bench(commands::bench::BenchArgs),
+    /// The fault-detection benchmark: `benchmark make --version 1 --out DIR`, baselines.
+    Benchmark(commands::benchmark::BenchmarkArgs),
+    /// Score a detector's alarms against a dataset's per-row truth (docs/benchmark.md).
+    Score(commands::score::ScoreArgs),
 }
 
 fn main() -> ExitCode {
@@ -47,11 +57,15 @@ fn main() -> ExitCode {
         Cmd::Batch(a) => commands::batch::run(&cli.common, a),
         Cmd::Plot(a) => commands::plot::run(&cli.common, a),
         Cmd::Motor(a) => commands::motor::run(&cli.common, a),
+        Cmd::Faults(a) => commands::faults::run(a),
         Cmd::Run(a) => commands::run::run(&cli.common, a),
         Cmd::Replay(a) => commands::replay::run(&cli.common, a),
         Cmd::Soak(a) => commands::soak::run(&cli.common, a),
         Cmd::Bench(a) => commands::bench::run(&cli.common, a),
         Cmd::Gateway(a) => commands::gateway::run(a),
+        Cmd::Tunnel(a) => commands::tunnel::run(a),
+        Cmd::Benchmark(a) => commands::benchmark::run(&cli.common, a),
+        Cmd::Score(a) => commands::score::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -51,10 +51,10 @@ fn files_and_manifest_are_identical_whatever_the_jobs() {
     assert_eq!(manifest["params_sha256"].as_str().unwrap().len(), 64);
     let first = std::fs::read_to_string(a.0.join("S4_U2_seed1.csv")).unwrap();
     let header = first.lines().next().unwrap();
-    assert!(header.starts_with("t_s,k_z,v_n_m_s,m_gn_nm,m_gp_nm,me0_nm"));
+    assert!(header.starts_with("tick,t_s,k_z,v_n_m_s,m_gn_nm,m_gp_nm,me0_nm"));
     assert!(header.ends_with("fault,run_state,contactor0,contactor1,contactor2,trip0,trip1,trip2"));
     let row5 = first.lines().nth(1).unwrap();
-    assert!(row5.starts_with("0.005,"), "{row5}");
+    assert!(row5.starts_with("4,0.005,"), "{row5}");
 }
 
 #[test]
@@ -98,7 +98,6 @@ fn bad_flags_and_configs_exit_2_with_one_line() {
         (vec!["--config".into(), bad_config.display().to_string()], "gearbox.ratio = -13"),
         (vec!["--config".into(), binary.display().to_string()], "not UTF-8"),
         (vec!["--config".into(), "/nonexistent/x.toml".into()], "cannot read"),
-        (vec!["--format".into(), "parquet".into()], "parquet"),
     ];
     for (args, needle) in cases {
         let mut c = bin();

@@ -59,7 +59,7 @@ fn the_ctypes_mirrors_match_the_rust_layouts() {
         Command::new(&py).arg(repo().join("examples/python/check_layout.py")).arg(&json).output().unwrap();
     let (out, err) = (String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
     assert!(o.status.success(), "check_layout.py: {out}{err}");
-    assert!(out.contains("10 types and"), "{out}");
+    assert!(out.contains("13 types and"), "{out}");
 
     // And it does notice a mismatch: a copy with Status one field off.
     let text = std::fs::read_to_string(&json).unwrap();

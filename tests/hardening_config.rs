@@ -292,6 +292,9 @@ fn bad_overrides_exit_2_naming_the_field() {
         ("gearbox.bogus=1", vec!["unknown field `bogus`"]),
         ("bogus.ratio=1", vec!["unknown section `bogus`"]),
         ("ratio", vec!["expected section.key=value"]),
+        ("sprocket.teeth=2", vec!["sprocket.teeth = 2", "allowed an integer 3 ≤ x ≤ 60"]),
+        ("chain.slack=3", vec!["chain.slack", "expected true or false"]),
+        ("sprocket.polygon=maybe", vec!["--set sprocket.polygon=maybe", "not a TOML value"]),
     ] {
         let o = bin().args(["motor", "--set", set]).output().unwrap();
         let err = String::from_utf8_lossy(&o.stderr);

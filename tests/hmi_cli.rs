@@ -190,5 +190,8 @@ fn bad_usage_exits_2_and_no_node_exits_3() {
     let o = hmi(&inst, &["fault", "list", "--json"]);
     assert!(o.status.success());
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert_eq!(v.as_array().unwrap().len(), 8);
+    // One row per catalogue entry, in the catalogue's order.
+    let ids: Vec<&str> = v.as_array().unwrap().iter().map(|f| f["id"].as_str().unwrap_or("")).collect();
+    let catalogue: Vec<&str> = sim_core::fault::CATALOGUE.iter().map(|f| f.id).collect();
+    assert_eq!(ids, catalogue);
 }

@@ -2,7 +2,8 @@
 //! own tmux server, against the real node over the real bus. Keys go in with `send-keys`, the
 //! screen comes back with `capture-pane`: start → inject a fault from the menu → e-stop (checked
 //! with `scraper-hmi status` too) → the node is killed ("no simulator") → a node comes back
-//! (reconnected) → q quits with exit code 0.
+//! (reconnected) → q quits with exit code 0. The same again with the dashboard on the
+//! publish-subscribe request path (`SCRAPER_HMI_TRANSPORT=pubsub`, as on a host without the node).
 //!
 //! Needs `tmux` and the release `scraper-hmi` binary next to this test's directory
 //! (`cargo build --release --workspace`, as scripts/test.sh does).
@@ -150,12 +151,23 @@ fn status_json(hmi: &Path, instance: &str) -> serde_json::Value {
 
 #[test]
 fn monitor_drives_start_fault_estop_and_survives_the_node() {
-    let instance = format!("monitor-tmux-{}", std::process::id());
+    monitor_session(&format!("monitor-tmux-{}", std::process::id()), "");
+}
+
+#[test]
+fn monitor_over_publish_subscribe_drives_start_fault_estop_and_survives_the_node() {
+    monitor_session(&format!("monitor-tmux-ps-{}", std::process::id()), "SCRAPER_HMI_TRANSPORT=pubsub ");
+}
+
+/// The whole session on `instance`, the dashboard started with the shell prefix `env` (variable
+/// assignments, or nothing).
+fn monitor_session(instance: &str, env: &str) {
+    let instance = instance.to_owned();
     let hmi = hmi_bin();
     let mut node = Node::start(&instance, 0);
     // After the dashboard quits, the pane shows its exit code; the sleep keeps it open to read.
     let command = format!(
-        "{} --instance {instance} monitor; echo \"monitor exited with $?\"; sleep 600",
+        "{env}{} --instance {instance} monitor; echo \"monitor exited with $?\"; sleep 600",
         quoted(hmi.to_str().unwrap())
     );
     let tmux = Tmux::start(&instance, &command);

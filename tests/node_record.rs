@@ -182,10 +182,19 @@ fn sigkill_mid_recording_keeps_a_readable_prefix_and_the_instance_restarts() {
 // --- The loop thread allocates nothing for the recording (a counting allocator watches it) ---
 
 /// A lockstep controller in a thread: answers every sample with the next tick's command and
-/// sends operator requests now and then. Returns the samples it saw.
+/// sends operator requests now and then, and publishes a detector's verdict on every sample
+/// (which the node records). Returns the samples it saw.
 fn lockstep_peer(instance: String, done: Arc<AtomicBool>) -> usize {
     let (bus, samples) = open_when_up(&instance);
     let ctl = bus.controller().unwrap();
+    // The node creates `alarms` as it starts recording: opening it at the same moment may fail
+    // once (the service is being created); try again.
+    let detector = loop {
+        match bus.alarm_publisher() {
+            Ok(p) => break p,
+            Err(_) => std::thread::sleep(Duration::from_millis(5)),
+        }
+    };
     let mut hmi = bus.hmi().unwrap();
     let _ = ctl.send(ControlCommand::all(FOR_NEXT_TICK, 1, true));
     let mut n = 0;
@@ -193,6 +202,14 @@ fn lockstep_peer(instance: String, done: Arc<AtomicBool>) -> usize {
         match samples.try_recv().unwrap() {
             Some(s) => {
                 n += 1;
+                let verdict = bus::wire::Alarm {
+                    tick: s.tick,
+                    alarm: u8::from(s.tick % 3 == 0),
+                    fault_code: 2,
+                    score: s.tick as f64,
+                    ..Default::default()
+                };
+                detector.send(verdict).unwrap();
                 let _ = ctl.send(ControlCommand::all(s.tick + 1, s.tick + 2, s.tick >= 100));
                 if s.tick % 500 == 0 {
                     let _ = hmi.request(HmiRequest::set_load(0.5, 1_000_000), Duration::from_millis(200));
@@ -246,5 +263,14 @@ fn recording_in_lockstep_allocates_nothing_on_the_loop_thread() {
     let (code, out, err) = replay(&path, &["--verify"]);
     assert_eq!(code, Some(0), "{out}{err}");
     assert!(out.contains("3000 recorded samples compared"), "{out}");
+    assert!(out.contains("3000 detector verdicts recorded (1000 alarms)"), "{out}");
+    let rec = recording::decode(&std::fs::read(&path).unwrap()).unwrap();
+    let judged: Vec<u64> = rec
+        .records
+        .iter()
+        .filter_map(|r| if let Record::Alarm { tick, .. } = r { Some(*tick) } else { None })
+        .collect();
+    assert_eq!(judged, (0..3000).collect::<Vec<u64>>(), "every tick's verdict, in order");
+    assert!(matches!(rec.records.last(), Some(Record::End { .. })));
     let _ = std::fs::remove_file(&path);
 }

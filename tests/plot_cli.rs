@@ -7,7 +7,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 use std::process::{Command, Output};
 
-const HEADER: &str = "t_s,k_z,v_n_m_s,m_gn_nm,m_gp_nm,me0_nm,me1_nm,me2_nm,i0_a,i1_a,i2_a,\
+const HEADER: &str = "tick,t_s,k_z,v_n_m_s,m_gn_nm,m_gp_nm,me0_nm,me1_nm,me2_nm,i0_a,i1_a,i2_a,\
 w0_rad_s,w1_rad_s,w2_rad_s,f_max_n,f_min_n,v_n_meas_m_s,m_gn_meas_nm,m_gp_meas_nm,i0_meas_a,\
 i1_meas_a,i2_meas_a,v_n_norm,m_gn_norm,m_gp_norm,fault,run_state,contactor0,contactor1,\
 contactor2,trip0,trip1,trip2";
@@ -27,7 +27,7 @@ fn write_dataset(dir: &Path, fault: &str, scale: f64) {
         let (vm, gm, pm) = (v + 0.02 * noise, m_gn + 500.0 * noise, m_gp + 300.0 * noise);
         writeln!(
             s,
-            "{t},{k_z},{v},{m_gn},{m_gp},0,0,0,0,0,0,0,0,0,0,0,{vm},{gm},{pm},0,0,0,{},{},{},{fault},{},1,1,1,0,0,0",
+            "{i},{t},{k_z},{v},{m_gn},{m_gp},0,0,0,0,0,0,0,0,0,0,0,{vm},{gm},{pm},0,0,0,{},{},{},{fault},{},1,1,1,0,0,0",
             vm / 1.1,
             gm / 31430.0,
             pm / 15715.0,

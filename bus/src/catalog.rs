@@ -4,7 +4,10 @@
 //! the command types that events and recordings carry.
 
 pub use sim_core::command::{Command, ControlFrame, ControlMode, DriveRequest};
-pub use sim_core::fault::{CATALOGUE, FAULT_KINDS, FaultInfo, FaultKind, FaultSpec};
+pub use sim_core::fault::target::{ParsedTarget, parse as parse_fault_target};
+pub use sim_core::fault::{
+    CATALOGUE, FAULT_KINDS, FaultInfo, FaultKind, FaultSpec, Target, TargetKind, Tendon,
+};
 pub use sim_core::grammar::parse_duration_ns;
 pub use sim_core::params::StartOrder;
 pub use sim_core::scenario::{SCENARIOS, Scenario};

@@ -1,6 +1,9 @@
 //! The typed client API for controllers, the HMI, recorders and tests: open an instance by name,
 //! receive samples, truth, status and events (polling, or waiting on the `tick` event), send
-//! controller commands, and send an operator request and wait for its reply.
+//! controller commands, and send an operator request and wait for its reply (over `hmi`, or
+//! on a host without the node over `hmi_request` / `hmi_reply`: [`HmiTransport`]). Whether a
+//! node is there: [`Bus::node_alive`], by the local node list on the node's host, by its status
+//! elsewhere ([`presence`]).
 //!
 //! ```no_run
 //! use bus::client::Bus;
@@ -22,24 +25,37 @@ use crate::error::BusError;
 use crate::services::{self, Leaf, capacity, scan_nodes};
 use crate::wire::*;
 use iceoryx2::config::Config;
-use iceoryx2::port::client::Client;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
+use std::cell::RefCell;
 use std::fmt::Debug;
 use std::time::{Duration, Instant};
 
 #[path = "client/gateway.rs"]
 mod gateway;
 pub use gateway::GatewaySender;
+#[path = "client/hmi.rs"]
+mod hmi;
+pub use hmi::{HMI_TRANSPORT_ENV, HmiClient, HmiTransport};
+#[path = "client/alarms.rs"]
+mod alarms;
+#[path = "client/presence.rs"]
+pub mod presence;
+pub use alarms::AlarmSender;
 
 /// A connection to one instance's services.
 pub struct Bus {
     node: Node<ipc::Service>,
     instance: String,
     config: Config,
+    /// How [`Bus::hmi`] reaches the node, and how [`Bus::node_alive`] tells it is there.
+    transport: HmiTransport,
+    /// The node's status, watched from the first presence check that needs it (a host
+    /// without the node).
+    presence: RefCell<Option<presence::Presence>>,
 }
 
 impl Bus {
@@ -51,6 +67,8 @@ impl Bus {
     }
 
     /// Opens `instance` without checking for a live node (its services may not exist yet).
+    /// The transport of [`Bus::hmi`] comes from [`HMI_TRANSPORT_ENV`] (an invalid value is
+    /// [`BusError::InvalidSetting`]).
     pub fn open_unchecked(instance: &str) -> Result<Self, BusError> {
         Self::open_unchecked_in(instance, services::config()?)
     }
@@ -72,16 +90,57 @@ impl Bus {
             .config(&config)
             .create::<ipc::Service>()
             .map_err(|e| BusError::iceoryx("cannot create the iceoryx2 node", e))?;
-        Ok(Self { node, instance: instance.to_owned(), config })
+        let transport = HmiTransport::from_env()?;
+        Ok(Self { node, instance: instance.to_owned(), config, transport, presence: RefCell::new(None) })
+    }
+
+    /// The same bus with another transport for [`Bus::hmi`] and its presence rule.
+    pub fn with_hmi_transport(mut self, transport: HmiTransport) -> Self {
+        self.transport = transport;
+        self
+    }
+
+    pub fn hmi_transport(&self) -> HmiTransport {
+        self.transport
     }
 
     pub fn instance(&self) -> &str {
         &self.instance
     }
 
-    /// Whether a live node serves the instance (the process exists; a hung one counts as alive).
+    /// Whether a live node serves the instance. On its host: the process exists (a hung one
+    /// counts as alive). On a host without it (no local node, no `hmi` service, but
+    /// `hmi_request` mirrored by a link tunnel), or with [`HmiTransport::PubSub`] forced: a new
+    /// status has arrived within the presence window ([`presence`]); this waits at most one
+    /// window, the first time or once the node has fallen silent.
     pub fn node_alive(&self) -> bool {
-        node_alive(&self.config, &self.instance)
+        match self.transport {
+            HmiTransport::RequestResponse => node_alive(&self.config, &self.instance),
+            HmiTransport::PubSub => self.seen_alive(),
+            HmiTransport::Auto => {
+                node_alive(&self.config, &self.instance)
+                    || (!self.exists(Leaf::Hmi) && self.exists(Leaf::HmiRequest) && self.seen_alive())
+            }
+        }
+    }
+
+    fn exists(&self, leaf: Leaf) -> bool {
+        services::service_name(&self.instance, leaf)
+            .ok()
+            .and_then(|name| ipc::Service::does_exist(&name, &self.config, leaf.pattern()).ok())
+            .unwrap_or(false)
+    }
+
+    /// The node's presence by its status (see [`presence`]).
+    fn seen_alive(&self) -> bool {
+        let mut slot = self.presence.borrow_mut();
+        if slot.is_none() {
+            match presence::Presence::watch(self) {
+                Ok(p) => *slot = Some(p),
+                Err(_) => return false,
+            }
+        }
+        slot.as_mut().is_some_and(presence::Presence::wait)
     }
 
     /// [`BusError::NoNode`] unless a live node serves the instance.
@@ -165,32 +224,6 @@ impl Bus {
             .create()
             .map_err(|e| BusError::iceoryx(format!("cannot listen to scraper/{}/tick", self.instance), e))?;
         Ok(TickListener { listener })
-    }
-
-    /// A client of the node's operator requests.
-    pub fn hmi(&self) -> Result<HmiClient, BusError> {
-        let name = services::service_name(&self.instance, Leaf::Hmi)?;
-        let service = self
-            .node
-            .service_builder(&name)
-            .request_response::<HmiRequest, HmiReply>()
-            .open_with_attributes(&services::wire_attributes())
-            .map_err(|e| match e {
-                iceoryx2::service::builder::request_response::RequestResponseOpenError::DoesNotExist => {
-                    BusError::NoNode { instance: self.instance.clone() }
-                }
-                e => services::open_failure(&self.config, &self.instance, Leaf::Hmi, format!("{e:?}")),
-            })?;
-        let client = service.client_builder().create().map_err(|e| {
-            BusError::iceoryx(format!("cannot create a client of scraper/{}/hmi", self.instance), e)
-        })?;
-        let seed = u64::from(std::process::id()) << 32;
-        Ok(HmiClient {
-            client,
-            next_id: seed + 1,
-            instance: self.instance.clone(),
-            config: self.config.clone(),
-        })
     }
 }
 
@@ -285,55 +318,5 @@ impl TickListener {
     /// The underlying listener, to attach to a `WaitSet`.
     pub fn listener(&self) -> &Listener<ipc::Service> {
         &self.listener
-    }
-}
-
-/// Sends operator requests and waits for their replies.
-pub struct HmiClient {
-    client: Client<ipc::Service, HmiRequest, (), HmiReply, ()>,
-    next_id: u64,
-    instance: String,
-    config: Config,
-}
-
-impl HmiClient {
-    /// Sends `req` (its `request_id` is assigned here, and its `expires_unix_ns` = now +
-    /// `timeout`: the node never applies it once this call has given up) and waits up to
-    /// `timeout` for the reply. [`BusError::NoNode`] when no node serves the instance, [`BusError::Timeout`] when one does
-    /// but did not answer in time.
-    pub fn request(&mut self, mut req: HmiRequest, timeout: Duration) -> Result<HmiReply, BusError> {
-        req.request_id = self.next_id;
-        self.next_id += 1;
-        let timeout_ns = u64::try_from(timeout.as_nanos()).unwrap_or(u64::MAX);
-        req.expires_unix_ns = crate::rt::realtime_ns().saturating_add(timeout_ns).max(1);
-        let pending =
-            self.client.send_copy(req).map_err(|e| BusError::iceoryx("cannot send the request", e))?;
-        let deadline = Instant::now() + timeout;
-        let mut checked_node = false;
-        loop {
-            match pending.receive() {
-                Ok(Some(r)) if r.payload().request_id == req.request_id => return Ok(*r.payload()),
-                Ok(Some(_)) => continue,
-                Ok(None) => {}
-                Err(e) => return Err(BusError::iceoryx("receiving the reply failed", e)),
-            }
-            if pending.number_of_server_connections() == 0 && !checked_node {
-                checked_node = true;
-                if !node_alive(&self.config, &self.instance) {
-                    return Err(BusError::NoNode { instance: self.instance.clone() });
-                }
-            }
-            if Instant::now() >= deadline {
-                return Err(if node_alive(&self.config, &self.instance) {
-                    BusError::Timeout {
-                        instance: self.instance.clone(),
-                        timeout_ms: timeout.as_millis() as u64,
-                    }
-                } else {
-                    BusError::NoNode { instance: self.instance.clone() }
-                });
-            }
-            std::thread::sleep(Duration::from_micros(200));
-        }
     }
 }

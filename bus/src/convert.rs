@@ -16,6 +16,7 @@ use sim_core::command::{ControlFrame, DriveRequest};
 use sim_core::fault::FaultKind;
 
 pub mod event;
+pub mod fault_target;
 pub mod hmi;
 pub mod publish;
 
@@ -58,6 +59,17 @@ pub enum WireError {
     },
     InvalidDriveMask {
         mask: u32,
+    },
+    UnknownChannel {
+        code: u32,
+    },
+    UnknownTendon {
+        code: u32,
+    },
+    /// A channel or chain fault without its target, or a target on a fault that takes none.
+    FaultTarget {
+        id: &'static str,
+        expected: &'static str,
     },
     UnknownTimeMode {
         code: u64,
@@ -104,13 +116,25 @@ impl fmt::Display for WireError {
                 }
             }
             Self::UnknownRequest { kind } => write!(f, "unknown request kind {kind}"),
-            Self::UnknownFault { code } => write!(f, "unknown fault code {code}: allowed 1 (U1) … 8 (PL)"),
+            Self::UnknownFault { code } => {
+                let cat = &sim_core::fault::CATALOGUE;
+                let (first, last) = (cat[0].id, cat[cat.len() - 1].id);
+                write!(f, "unknown fault code {code}: allowed 1 ({first}) … {} ({last})", cat.len())
+            }
             Self::UnknownStartOrder { code } => write!(f, "unknown start order {code}: allowed 0, 1, 2"),
             Self::UnknownControlMode { code } => {
                 write!(f, "unknown control mode {code}: allowed 0 local, 1 remote")
             }
             Self::UnknownScenario { code } => write!(f, "unknown scenario {code}: allowed 1 (S1) … 8 (S8)"),
             Self::InvalidDriveMask { mask } => write!(f, "drive mask {mask:#b} names no valid drive"),
+            Self::UnknownChannel { code } => {
+                write!(f, "unknown channel code {code}: allowed 0 (none) or 1 … {CHANNELS} (m_gn … i2)")
+            }
+            Self::UnknownTendon { code } => {
+                write!(f, "unknown tendon code {code}: allowed 0 none, 1 upper, 2 lower, 3 both")
+            }
+            Self::FaultTarget { id, expected: "" } => write!(f, "{id} takes no target"),
+            Self::FaultTarget { id, expected } => write!(f, "{id} needs a target: {expected}"),
             Self::UnknownTimeMode { code } => write!(
                 f,
                 "unknown time mode {code}: allowed 0 realtime, 1 afap, 2 paused, 3 lockstep, 4 resume"

@@ -11,13 +11,15 @@
 //! - [`client`]: the typed client API for controllers, the HMI, recorders and tests;
 //! - [`rt`] and [`health`]: the real-time edge and the loop's helper thread;
 //! - [`recorder`]: the writer thread of recordings and snapshots;
-//! - [`controller`]: the reference controller behind `scraper-ctl`, a template to copy.
+//! - [`controller`]: the reference controller behind `scraper-ctl`, a template to copy;
+//! - [`channels`]: the topics, JSON Schemas and JSON of the MCAP export and the Foxglove view.
 //!
 //! Dependency direction: `sim_core` ← `bus`; nothing here knows of terminals or plots. Inside,
 //! `wire` ← `convert` ← `services` ← `client`, and the node and the recorder on top: nothing
 //! below the node imports the node or the recorder.
 
 pub mod catalog;
+pub mod channels;
 pub mod client;
 pub mod controller;
 pub mod convert;
@@ -26,6 +28,7 @@ pub mod health;
 pub mod node;
 pub mod recorder;
 pub mod rt;
+pub mod service_set;
 pub mod services;
 pub mod stale;
 pub mod stale_shm;

@@ -18,6 +18,10 @@
 //!   (a clone of the state: one operator-triggered allocation) and hands it over here; this
 //!   thread encodes it, writes `PATH.tmp`, syncs and renames it to `PATH` (so a crash never
 //!   leaves half a snapshot under the name), and sends the outcome back for the loop to reply.
+//! - **Taps** (`scraper-sim run --record-mcap FILE`): a [`RecordTap`] in
+//!   [`RecordOptions::tap`] gets every frame's records on this thread, after the file (if any)
+//!   has them; [`RecordOptions::file`] `false` records for the tap alone. A tap that is slow
+//!   delays this thread, never the loop: the loop's channel fills and drops, as above.
 
 use crate::wire::{HMI_TEXT_LEN, REASON_LEN, fixed_text, request_path};
 use crossbeam_channel::{Receiver, Sender, TryRecvError};
@@ -27,6 +31,7 @@ use std::fs::File;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -49,11 +54,47 @@ pub struct RecordOptions {
     pub samples: bool,
     /// Records the channel holds ([`RECORD_CHANNEL`]; smaller only in tests of the drop path).
     pub channel: usize,
+    /// Write the recording to `path` (`false`: the records go to the tap alone, and `path`
+    /// only names what is recorded in messages).
+    pub file: bool,
+    /// Also hand every record to this tap, on the writer thread.
+    pub tap: Option<TapSlot>,
 }
 
 impl RecordOptions {
     pub fn new(path: impl Into<PathBuf>, samples: bool) -> Self {
-        Self { path: path.into(), samples, channel: RECORD_CHANNEL }
+        Self { path: path.into(), samples, channel: RECORD_CHANNEL, file: true, tap: None }
+    }
+}
+
+/// What the writer thread hands the records to besides the file.
+pub trait RecordTap: Send {
+    /// Before the loop starts, on the caller's thread: an error refuses the start.
+    fn start(&mut self, header: &Header) -> std::io::Result<()>;
+    /// The records of one frame, in order.
+    fn records(&mut self, records: &[Record]);
+    /// After the last record, and after the recording's file (`Some` when written) is synced:
+    /// a line saying what the tap wrote, or why it stopped.
+    fn finish(self: Box<Self>, recording: Option<&Path>) -> Result<String, String>;
+}
+
+/// A tap in the options (taken out once, by [`start`]).
+#[derive(Clone)]
+pub struct TapSlot(pub Arc<Mutex<Option<Box<dyn RecordTap>>>>);
+
+impl TapSlot {
+    pub fn new(tap: Box<dyn RecordTap>) -> Self {
+        Self(Arc::new(Mutex::new(Some(tap))))
+    }
+
+    fn take(&self) -> Option<Box<dyn RecordTap>> {
+        self.0.lock().ok()?.take()
+    }
+}
+
+impl std::fmt::Debug for TapSlot {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("TapSlot")
     }
 }
 
@@ -73,6 +114,8 @@ pub struct RecordingSummary {
     pub complete: bool,
     /// The first write error; nothing after it reached the file.
     pub error: Option<String>,
+    /// What the tap said at the end (with [`RecordOptions::tap`]).
+    pub tap: Option<Result<String, String>>,
 }
 
 /// A snapshot for the writer: where and what.
@@ -216,9 +259,21 @@ pub fn start(
     let dropped = Arc::new(AtomicU64::new(0));
     let (file, rx, sender) = match record {
         Some((o, header)) => {
-            let mut f = File::create(&o.path)?;
-            f.write_all(&recording::encode_start(header))?;
-            f.flush()?;
+            let f = if o.file {
+                let mut f = File::create(&o.path)?;
+                f.write_all(&recording::encode_start(header))?;
+                f.flush()?;
+                Some(f)
+            } else {
+                None
+            };
+            let tap = match o.tap.as_ref().and_then(TapSlot::take) {
+                Some(mut t) => {
+                    t.start(header)?;
+                    Some(t)
+                }
+                None => None,
+            };
             let (tx, rx) = crossbeam_channel::bounded(o.channel.max(1));
             let sender = RecordSender {
                 tx: Some(tx),
@@ -226,7 +281,7 @@ pub fn start(
                 pending_dropped: 0,
                 dropped: dropped.clone(),
             };
-            (Some((f, o.path.clone())), Some(rx), sender)
+            (Some((f, tap, o.path.clone())), Some(rx), sender)
         }
         None => (None, None, RecordSender::disabled()),
     };
@@ -240,7 +295,9 @@ pub fn start(
 
 /// The recording file as the writer keeps it.
 struct RecFile {
-    file: File,
+    /// `None` when recording for the tap alone.
+    file: Option<File>,
+    tap: Option<Box<dyn RecordTap>>,
     path: PathBuf,
     summary: RecordingSummary,
     block: Vec<Record>,
@@ -263,9 +320,11 @@ impl RecFile {
         if self.block.is_empty() {
             return;
         }
-        if self.summary.error.is_none() {
+        if self.summary.error.is_none()
+            && let Some(file) = self.file.as_mut()
+        {
             let frame = recording::encode_block(&self.block);
-            match self.file.write_all(&frame).and_then(|()| self.file.flush()) {
+            match file.write_all(&frame).and_then(|()| file.flush()) {
                 Ok(()) => {
                     self.summary.records += self.block.len() as u64;
                     self.summary.frames += 1;
@@ -283,22 +342,29 @@ impl RecFile {
                 }
             }
         }
+        if let Some(tap) = self.tap.as_mut() {
+            tap.records(&self.block);
+        }
         self.block.clear();
     }
 }
 
+/// What the writer records into: the file (unless tap-only), the tap, and the path.
+type Target = (Option<File>, Option<Box<dyn RecordTap>>, PathBuf);
+
 fn writer_loop(
-    file: Option<(File, PathBuf)>,
+    file: Option<Target>,
     rx: Option<&Receiver<Record>>,
     jobs: &Receiver<SnapshotJob>,
     done: &Sender<SnapshotDone>,
     dropped: &AtomicU64,
     quiet: bool,
 ) -> Option<RecordingSummary> {
-    let mut rec = file.map(|(file, path)| {
-        let bytes = file.metadata().map_or(0, |m| m.len());
+    let mut rec = file.map(|(file, tap, path)| {
+        let bytes = file.as_ref().and_then(|f| f.metadata().ok()).map_or(0, |m| m.len());
         RecFile {
             file,
+            tap,
             summary: RecordingSummary { path: path.clone(), bytes, ..Default::default() },
             path,
             block: Vec::with_capacity(FRAME_RECORDS),
@@ -335,9 +401,11 @@ fn writer_loop(
     }
     rec.map(|mut r| {
         r.flush(quiet);
-        if r.summary.complete {
-            let _ = r.file.sync_data();
+        if let (true, Some(f)) = (r.summary.complete, r.file.as_ref()) {
+            let _ = f.sync_data();
         }
+        let written = r.file.is_some().then_some(r.path.as_path());
+        r.summary.tap = r.tap.take().map(|t| t.finish(written));
         r.summary.dropped = dropped.load(Ordering::Relaxed);
         r.summary
     })

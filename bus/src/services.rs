@@ -42,6 +42,20 @@ pub mod capacity {
     pub const CONTROL_BUFFER: usize = 256;
     pub const HMI_CLIENTS: usize = 16;
     pub const HMI_ACTIVE_REQUESTS_PER_CLIENT: usize = 4;
+    /// Publishers of `hmi_request`: the HMI clients, plus a link tunnel or two.
+    pub const HMI_REQUEST_PUBLISHERS: usize = HMI_CLIENTS + 4;
+    /// Subscribers of `hmi_request`: the node and a link tunnel or two.
+    pub const HMI_REQUEST_SUBSCRIBERS: usize = 4;
+    /// Requests waiting for the node on `hmi_request` (it takes them every tick, and every
+    /// millisecond while idle): as many as the request-response path lets be outstanding.
+    pub const HMI_REQUEST_BUFFER: usize = HMI_CLIENTS * HMI_ACTIVE_REQUESTS_PER_CLIENT;
+    /// Publishers of `hmi_reply`: the node and a link tunnel or two.
+    pub const HMI_REPLY_PUBLISHERS: usize = 4;
+    /// Subscribers of `hmi_reply`: the HMI clients, plus a link tunnel or two.
+    pub const HMI_REPLY_SUBSCRIBERS: usize = HMI_CLIENTS + 4;
+    /// Replies a client may miss taking before the oldest is overwritten: every client sees
+    /// every client's replies.
+    pub const HMI_REPLY_BUFFER: usize = HMI_CLIENTS * HMI_ACTIVE_REQUESTS_PER_CLIENT;
     pub const TICK_LISTENERS: usize = 32;
     /// Nodes that may open one service.
     pub const NODES: usize = 64;
@@ -49,6 +63,12 @@ pub mod capacity {
     pub const GATEWAY_SUBSCRIBERS: usize = 16;
     /// Samples a subscriber may hold at once.
     pub const BORROWED: usize = 4;
+    /// Detectors publishing on `alarms` (one per instance is usual; a second may stand by).
+    pub const ALARM_PUBLISHERS: usize = 4;
+    /// The node's recorder, HMIs, `soak --detector`, tests.
+    pub const ALARM_SUBSCRIBERS: usize = 16;
+    /// Deepest `alarms` buffer (a recorder that must see every tick).
+    pub const ALARM_MAX_BUFFER: usize = 8192;
 }
 
 /// One of the services of an instance.
@@ -63,6 +83,13 @@ pub enum Leaf {
     Tick,
     /// A protocol gateway's counters ([`crate::wire::GatewayStatus`]).
     Gateway,
+    /// Operator requests on publish-subscribe ([`crate::wire::RoutedHmiRequest`]), the form
+    /// that crosses hosts.
+    HmiRequest,
+    /// The node's replies to them ([`crate::wire::RoutedHmiReply`]).
+    HmiReply,
+    /// A fault detector's verdicts ([`crate::wire::Alarm`]).
+    Alarms,
 }
 
 impl Leaf {
@@ -76,6 +103,9 @@ impl Leaf {
             Self::Events => "events",
             Self::Tick => "tick",
             Self::Gateway => "gateway",
+            Self::HmiRequest => "hmi_request",
+            Self::HmiReply => "hmi_reply",
+            Self::Alarms => "alarms",
         }
     }
 
@@ -236,6 +266,9 @@ mod tests {
             matches!(&e, BusError::VersionMismatch { theirs, ours: WIRE_VERSION, .. } if theirs == "0"),
             "{e}"
         );
-        assert!(e.to_string().contains("speaks wire version 0, this program version 2"), "{e}");
+        assert!(
+            e.to_string().contains(&format!("speaks wire version 0, this program version {WIRE_VERSION}")),
+            "{e}"
+        );
     }
 }

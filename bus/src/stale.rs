@@ -45,8 +45,18 @@ use std::os::unix::fs::MetadataExt;
 use std::path::{Path, PathBuf};
 
 /// Every service of an instance, in the order the node creates them.
-pub const LEAVES: [Leaf; 7] =
-    [Leaf::Samples, Leaf::Truth, Leaf::Status, Leaf::Events, Leaf::Control, Leaf::Hmi, Leaf::Tick];
+pub const LEAVES: [Leaf; 10] = [
+    Leaf::Samples,
+    Leaf::Truth,
+    Leaf::Status,
+    Leaf::Events,
+    Leaf::Control,
+    Leaf::Hmi,
+    Leaf::HmiRequest,
+    Leaf::HmiReply,
+    Leaf::Alarms,
+    Leaf::Tick,
+];
 
 /// The mode of a static config that is still being created (iceoryx2-cal's `INIT_PERMISSIONS`).
 const LOCKED_MODE: u32 = 0o600;

@@ -9,7 +9,9 @@
 //! The protocol's limits are in [`limits`] (re-exported here).
 //!
 //! Version 2 renamed the measured fields to the CSV names, fixed [`FAULT_SLOTS`] at 16, added
-//! the spring forces to [`Truth`] and an expiry to every [`HmiRequest`].
+//! the spring forces to [`Truth`] and an expiry to every [`HmiRequest`]. Version 3 doubled
+//! [`FAULT_SLOTS`] to 32 (the catalogue outgrew 16) and gave each [`FaultLabel`] its target
+//! (channel, tendon, position); only those two types changed their names (`.v3`).
 //!
 //! ## Request expiry
 //!
@@ -28,14 +30,15 @@ pub use codes::*;
 pub use limits::*;
 
 /// The version of this module's layouts; every service carries it as its `wire-version` attribute.
-pub const WIRE_VERSION: u32 = 2;
+pub const WIRE_VERSION: u32 = 3;
 /// Drives of the conveyor (two main drives at the head, one auxiliary at the tail).
 pub const DRIVES: usize = sim_core::plant::DRIVES;
 /// Measured channels, in the order M_gn, M_gp, v_n, I0, I1, I2.
 pub const CHANNELS: usize = sim_core::transducers::CHANNELS;
-/// Slots in the fault-label table, indexed by `FaultKind::index`; a fixed 16 so that new fault
-/// kinds do not change the layout. Slots past the catalogue stay empty (`kind` 0).
-pub const FAULT_SLOTS: usize = 16;
+/// Slots in the fault-label table, indexed by `FaultKind::index`; a fixed 32 (the bits of the
+/// `u32` fault masks) so that new fault kinds do not change the layout. Slots past the
+/// catalogue stay empty (`kind` 0).
+pub const FAULT_SLOTS: usize = 32;
 const _: () = assert!(sim_core::fault::FAULT_KINDS <= FAULT_SLOTS);
 
 /// `ControlCommand::for_tick` value meaning "latch at the next tick boundary".
@@ -84,15 +87,19 @@ impl Sample {
 /// One fault in force, as a label for fault detection and isolation.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("scraper.FaultLabel.v2")]
+#[type_name("scraper.FaultLabel.v3")]
 pub struct FaultLabel {
-    /// 0 = empty slot, else `FaultKind::index() + 1` (1 = U1 … 6 = U6, 7 = PS, 8 = PL).
+    /// 0 = empty slot, else `FaultKind::index() + 1` (the catalogue's order, `scraper-sim faults`).
     pub kind: u8,
     /// 1 when the fault acts at this sample's sim time.
     pub active: u8,
-    /// Drives a phase fault acts on (bit d = drive d).
+    /// Drives a drive fault acts on (bit d = drive d).
     pub drive_mask: u8,
-    pub _pad: [u8; 5],
+    /// Channel of a transducer fault: 0 = none, else the channel index + 1.
+    pub channel: u8,
+    /// Tendon of a chain fault: 0 = none, [`TENDON_UPPER`], [`TENDON_LOWER`] or [`TENDON_BOTH`].
+    pub tendon: u8,
+    pub _pad: [u8; 3],
     /// First tick whose sample time lies at or after the onset.
     pub onset_tick: u64,
     pub onset_ns: u64,
@@ -103,12 +110,14 @@ pub struct FaultLabel {
     pub magnitude: f64,
     /// The fault's effect at this sample's time: neutral + r(t)·(magnitude − neutral).
     pub effect: f64,
+    /// Position of a chain fault, m from the tail sprocket (0 for the others).
+    pub position_m: f64,
 }
 
 /// The noise-free channels and the fault labels (node → FDI scorers, tests).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("scraper.Truth.v2")]
+#[type_name("scraper.Truth.v3")]
 pub struct Truth {
     pub tick: u64,
     pub sim_time_ns: u64,
@@ -404,6 +413,13 @@ impl core::fmt::Write for FixedWriter<'_> {
 #[path = "wire/gateway.rs"]
 mod gateway;
 pub use gateway::*;
+#[path = "wire/alarm.rs"]
+mod alarm;
+pub use alarm::*;
+
+#[path = "wire/routed.rs"]
+mod routed;
+pub use routed::*;
 
 #[cfg(test)]
 #[path = "wire/layout_tests.rs"]

@@ -1,6 +1,7 @@
 //! The node's loop thread allocates nothing of its own: a counting global allocator watches it
 //! through 5000 ticks of a loaded, faulted scenario while a peer subscribes, streams controller
-//! commands and sends operator requests.
+//! commands and sends operator requests, on both paths (`hmi` request-response and the
+//! `hmi_request` / `hmi_reply` publish-subscribe path).
 //!
 //! iceoryx2 0.10 itself allocates one small reference count per loan (each publish of a sample,
 //! truth, status or event, and each reply), one per request received and about one more per
@@ -11,6 +12,7 @@
 #[path = "common/loop_alloc.rs"]
 mod loop_alloc;
 
+use bus::client::{Bus, HmiTransport};
 use bus::node::{self, NodeOptions, TimeMode};
 use bus::rt::RtRequest;
 use bus::wire::{ControlCommand, FOR_NEXT_TICK, HmiRequest};
@@ -23,14 +25,24 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-/// Subscribes, streams controller commands and sends requests until `done`; returns the
-/// number of samples received.
-fn peer(instance: String, done: Arc<AtomicBool>) -> usize {
+/// Subscribes, streams controller commands and sends requests on both paths until `done`;
+/// returns the number of samples received and of replies over publish-subscribe.
+fn peer(instance: String, done: Arc<AtomicBool>) -> (usize, usize) {
+    // Before subscribing to the samples, which starts the node's loop.
+    let (_routed_bus, mut routed) = loop {
+        let bus = Bus::open_unchecked(&instance).unwrap().with_hmi_transport(HmiTransport::PubSub);
+        if let Ok(hmi) = bus.hmi() {
+            break (bus, hmi);
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
     let (bus, samples) = open_when_up(&instance);
     let ctl = bus.controller().unwrap();
     let mut hmi = bus.hmi().unwrap();
+    assert!(routed.is_pubsub() && !hmi.is_pubsub());
     let mut got = Vec::new();
     let mut heartbeat = 0;
+    let mut routed_replies = 0;
     while !done.load(Ordering::Relaxed) {
         samples.drain_into(&mut got).unwrap();
         heartbeat += 1;
@@ -38,9 +50,12 @@ fn peer(instance: String, done: Arc<AtomicBool>) -> usize {
         ctl.send(ControlCommand::all(FOR_NEXT_TICK, heartbeat, true)).unwrap();
         let _ = hmi.request(HmiRequest::set_load(0.5, 1_000_000), Duration::from_millis(200));
         let _ = hmi.request(HmiRequest::set_load(f64::NAN, 0), Duration::from_millis(200));
+        for req in [HmiRequest::set_load(0.4, 1_000_000), HmiRequest::set_load(f64::NAN, 0)] {
+            routed_replies += usize::from(routed.request(req, Duration::from_millis(200)).is_ok());
+        }
     }
     samples.drain_into(&mut got).unwrap();
-    got.len()
+    (got.len(), routed_replies)
 }
 
 #[test]
@@ -67,7 +82,7 @@ fn the_loop_thread_allocates_nothing_of_its_own() {
     };
     let report = node::run(Params::joy_bls(), &opts, |_| {}).unwrap();
     done.store(true, Ordering::Relaxed);
-    let received = peer.join().unwrap();
+    let (received, routed_replies) = peer.join().unwrap();
 
     let n = loop_allocations();
     // Per tick: sample, truth, status; per event one loan; per request a reply loan, the
@@ -77,11 +92,12 @@ fn the_loop_thread_allocates_nothing_of_its_own() {
         3 * report.counters.ticks + report.counters.events + 4 * report.counters.hmi_requests + 256;
     eprintln!(
         "loop thread: {n} allocations in {} ticks ({} events, {} requests; iceoryx2's bound {iceoryx2}); \
-         the peer received {received} samples",
+         the peer received {received} samples and {routed_replies} replies over publish-subscribe",
         report.counters.ticks, report.counters.events, report.counters.hmi_requests
     );
     assert_eq!(report.counters.ticks, 5000);
     assert_eq!(received, 5000);
     assert!(report.counters.hmi_requests > 0, "the peer's requests reached the node");
+    assert!(routed_replies > 0, "the node answered on hmi_reply");
     assert!(n <= iceoryx2, "{n} allocations on the loop thread, more than iceoryx2's {iceoryx2}");
 }

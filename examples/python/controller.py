@@ -32,6 +32,7 @@ import time
 
 import iceoryx2 as iox2
 
+import presence
 import wire
 
 AUX_DRIVE = 2  # the tail sprocket's; drives 0 and 1 are the main drives at the head
@@ -266,7 +267,11 @@ class Bus:
     def __init__(self, instance, cfg):
         self.instance = instance
         self.cfg = cfg
-        if not node_alive(cfg, instance):
+        local = node_alive(cfg, instance)
+        # On a host without the node (or with SCRAPER_HMI_TRANSPORT=pubsub) its status says.
+        self.by_status = presence.by_status(cfg, instance, local)
+        self.presence = presence.Presence()
+        if not local and not self.by_status:
             raise NoNode(instance)
         self.node = (
             iox2.NodeBuilder.new()
@@ -297,6 +302,12 @@ class Bus:
             raise self.open_failure(wire.TICK, iox2.MessagingPattern.Event, e) from None
         self.tick_svc = tick
         self.ticks = tick.listener_builder().create()
+
+    def alive(self):
+        """Whether the node is there (by its status: alive until a window without a new one)."""
+        if self.by_status:
+            return self.presence.alive() is not False
+        return node_alive(self.cfg, self.instance)
 
     def pubsub(self, leaf, payload):
         name = iox2.ServiceName.new(wire.service_name(self.instance, leaf))
@@ -347,15 +358,43 @@ def receive_all(sub, cls, into):
         s.delete()
 
 
+class Lead:
+    """How many ticks ahead of the sample it answers a command is aimed, learnt from the node's
+    "past tick" rejections of this controller's commands: 1 on the node's host, a few more when
+    the answer crosses a link (the same rule as bus/src/controller/lead.rs). It grows by the
+    lateness plus a tick, at most doubling (or +4) a step, once per rejection of a command sent
+    after the last growth, up to MAX_LEAD_TICKS; it never shrinks."""
+
+    MAX_LEAD_TICKS = 100
+
+    def __init__(self):
+        self.ticks = 1
+        self.settled_heartbeat = 0
+
+    def on_event(self, e, sent_heartbeat):
+        """The new lead when ``e`` is a past-tick rejection of one of our later commands."""
+        ours = (e.kind == wire.EVENT_CONTROL_REJECTED and e.source == wire.SOURCE_CONTROLLER
+                and e.reason == wire.REASON_PAST_TICK
+                and self.settled_heartbeat < e.arg1 <= sent_heartbeat)
+        if not ours or self.ticks >= self.MAX_LEAD_TICKS:
+            return None
+        late = max(e.tick - e.arg0, 0)
+        self.ticks = min(self.ticks + min(late + 1, max(self.ticks, 4)), self.MAX_LEAD_TICKS)
+        self.settled_heartbeat = sent_heartbeat
+        return self.ticks
+
+
 class Controller:
     """Pairs each sample with its status and the events up to its tick, hands them to the logic,
-    and answers sample k with the command for tick k + 1 (see bus/src/controller/mod.rs)."""
+    and answers sample k with the command for tick k + lead (1 on the node's host; see
+    bus/src/controller/mod.rs and Lead)."""
 
     def __init__(self, bus, settings, margin_s, out):
         self.bus = bus
         self.margin_s = margin_s
         self.out = out
         self.logic = Logic(settings, self.logic_out)
+        self.lead = Lead()
         self.heartbeat = 0
         self.sample_q = collections.deque()
         self.status_q = collections.deque()
@@ -388,6 +427,8 @@ class Controller:
         receive_all(self.bus.samples, wire.Sample, self.sample_q)
         n = len(self.status_q)
         receive_all(self.bus.status, wire.Status, self.status_q)
+        for i in range(n, len(self.status_q)):
+            self.bus.presence.seen(self.status_q[i])
         if len(self.status_q) > n:
             self.newest_status = self.status_q[-1].tick
         receive_all(self.bus.events, wire.Event, self.event_q)
@@ -418,19 +459,22 @@ class Controller:
         elif answered is not None:
             # Realtime: answer only after a tick notification (the history sample is stale).
             if self.logic.remote and self.notified:
-                self.send_for(answered + 1)
+                self.send_for(answered + self.lead.ticks)
         elif self.logic.remote and self.time_mode == wire.TIME_REALTIME and now - self.last_send_at >= self.margin_s:
             self.send(wire.FOR_NEXT_TICK)
             self.keepalives += 1
         if now - self.last_sample_at >= NODE_CHECK_S and now - self.last_node_check >= NODE_CHECK_S:
             self.last_node_check = now
-            if not node_alive(self.bus.cfg, self.bus.instance):
+            if not self.bus.alive():
                 return False
         return True
 
     def feed(self, s):
         while self.event_q and self.event_q[0].tick <= s.tick:
             e = self.event_q.popleft()
+            grown = self.lead.on_event(e, self.heartbeat)
+            if grown is not None:
+                self.out({"tick": e.tick, "action": "lead", "lead_ticks": grown})
             if e.source == wire.SOURCE_HMI and e.accepted == 1:
                 if e.kind == wire.EVENT_START:
                     self.logic.on_operator("start")
@@ -546,6 +590,11 @@ def main(argv=None):
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda signum, _frame: stop.append(signum))
 
+    try:
+        presence.transport()
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     iox2.set_log_level_from_env_or(iox2.LogLevel.Warn)
     cfg = iox_config()
     t0 = time.monotonic()

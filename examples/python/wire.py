@@ -13,11 +13,11 @@ Service names are ``scraper/<instance>/<leaf>``; every service carries the attri
 
 import ctypes
 
-WIRE_VERSION = 2
+WIRE_VERSION = 3
 WIRE_VERSION_KEY = "wire-version"
 DRIVES = 3
 # Slots of Truth.faults (indexed by fault kind; those past the catalogue stay empty).
-FAULT_SLOTS = 16
+FAULT_SLOTS = 32
 HMI_TEXT_LEN = 256
 REASON_LEN = 96
 
@@ -27,10 +27,20 @@ STATUS = "status"
 CONTROL = "control"
 EVENTS = "events"
 TICK = "tick"
+HMI = "hmi"
+# Operator requests on publish-subscribe, the form that crosses hosts (bus/src/wire/routed.rs).
+HMI_REQUEST = "hmi_request"
+HMI_REPLY = "hmi_reply"
+ALARMS = "alarms"
 
 # Environment variables the Rust side reads for its iceoryx2 config (bus/src/services.rs).
 PREFIX_ENV = "SCRAPER_IOX_PREFIX"
 ROOT_ENV = "SCRAPER_IOX_ROOT"
+# auto | pubsub | request-response (bus/src/client/hmi.rs); pubsub also judges the node's
+# presence by its status alone, as on a host without the node.
+HMI_TRANSPORT_ENV = "SCRAPER_HMI_TRANSPORT"
+# While idle the node republishes Status this often (otherwise with every tick).
+IDLE_STATUS_PERIOD_NS = 100_000_000
 
 
 def service_name(instance: str, leaf: str) -> str:
@@ -120,24 +130,29 @@ class Sample(ctypes.Structure):
 
 
 class FaultLabel(ctypes.Structure):
-    """One fault in force: ``kind`` 0 = empty slot, else the fault's code (1 = U1 … 8 = PL)."""
+    """One fault in force: ``kind`` 0 = empty slot, else the fault's code (catalogue index + 1,
+    ``scraper-sim faults``), with its target: ``channel`` (index + 1), ``tendon`` (TENDON_*) and
+    ``position_m`` (m from the tail sprocket)."""
 
     _fields_ = [
         ("kind", ctypes.c_uint8),
         ("active", ctypes.c_uint8),
         ("drive_mask", ctypes.c_uint8),
-        ("_pad", ctypes.c_uint8 * 5),
+        ("channel", ctypes.c_uint8),
+        ("tendon", ctypes.c_uint8),
+        ("_pad", ctypes.c_uint8 * 3),
         ("onset_tick", ctypes.c_uint64),
         ("onset_ns", ctypes.c_uint64),
         ("end_ns", ctypes.c_uint64),
         ("ramp_ns", ctypes.c_uint64),
         ("magnitude", ctypes.c_double),
         ("effect", ctypes.c_double),
+        ("position_m", ctypes.c_double),
     ]
 
     @staticmethod
     def type_name() -> str:
-        return "scraper.FaultLabel.v2"
+        return "scraper.FaultLabel.v3"
 
 
 class Truth(ctypes.Structure):
@@ -168,7 +183,7 @@ class Truth(ctypes.Structure):
 
     @staticmethod
     def type_name() -> str:
-        return "scraper.Truth.v2"
+        return "scraper.Truth.v3"
 
 
 class DriveStatus(ctypes.Structure):
@@ -324,5 +339,47 @@ class HmiReply(ctypes.Structure):
         return "scraper.HmiReply.v2"
 
 
+class RoutedHmiRequest(ctypes.Structure):
+    """An ``HmiRequest`` on ``hmi_request`` with its client's random id (never 0)."""
+
+    _fields_ = [("client_id", ctypes.c_uint64), ("request", HmiRequest)]
+
+    @staticmethod
+    def type_name() -> str:
+        return "scraper.RoutedHmiRequest.v2"
+
+
+class RoutedHmiReply(ctypes.Structure):
+    """The node's ``HmiReply`` on ``hmi_reply``, with the id of the client it answers."""
+
+    _fields_ = [("client_id", ctypes.c_uint64), ("reply", HmiReply)]
+
+    @staticmethod
+    def type_name() -> str:
+        return "scraper.RoutedHmiReply.v2"
+
+
+class Alarm(ctypes.Structure):
+    """A fault detector's verdict on one node tick (``scraper/<instance>/alarms``): ``alarm`` 1 or
+    0, the diagnosed ``fault_code`` (1 = U1 …, 0 = none) and the detector's ``score`` (NaN when it
+    has none); ``wall_time_ns`` is CLOCK_MONOTONIC at publication."""
+
+    _fields_ = [
+        ("tick", ctypes.c_uint64),
+        ("score", ctypes.c_double),
+        ("wall_time_ns", ctypes.c_uint64),
+        ("alarm", ctypes.c_uint8),
+        ("fault_code", ctypes.c_uint8),
+        ("_pad", ctypes.c_uint8 * 6),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "scraper.Alarm.v1"
+
+
 # Every mirrored type, nested ones first (check_layout.py walks them).
-TYPES = [Sample, FaultLabel, Truth, DriveStatus, LoopHealth, Status, Event, ControlCommand, HmiRequest, HmiReply]
+TYPES = [
+    Sample, FaultLabel, Truth, DriveStatus, LoopHealth, Status, Event, ControlCommand, HmiRequest, HmiReply,
+    RoutedHmiRequest, RoutedHmiReply, Alarm,
+]

@@ -3,7 +3,7 @@
 //!
 //! Names are the batch CSV's unit-suffixed column names (`v_n_m_s`, `i0_meas_a`, …).
 
-use bus::wire::{DRIVES, Sample, Status, Truth};
+use bus::wire::{DRIVES, FAULT_SLOTS, FaultLabel, P99, Sample, Status, Truth};
 
 /// Trip causes in wire-code order (`trip_code` 1 = `short_circuit` …).
 pub const TRIP_CAUSES: [&str; 6] =
@@ -16,6 +16,8 @@ pub struct Image {
     pub complete: bool,
     /// Tick of the newest sample.
     pub tick: u64,
+    /// CLOCK_MONOTONIC at the newest sample's publication by the node, ns.
+    pub sample_wall_time_ns: u64,
     /// Measured channels (the transducers), in their units.
     pub v_n_meas_m_s: f64,
     pub m_gn_meas_nm: f64,
@@ -44,11 +46,21 @@ pub struct Image {
     pub breaker_closed: bool,
     pub controller_alive: bool,
     pub numerical_fault: bool,
+    /// Thermal image of each drive as a fraction of its trip level.
+    pub thermal_fraction: [f64; DRIVES],
+    /// The loop's wake-up lateness p99 over the run so far, ns.
+    pub lateness_p99_ns: u64,
+    /// Deadlines the loop skipped, and ticks whose work overran the period.
+    pub misses: u64,
+    pub overruns: u64,
+    /// The truth labels (indexed by `FaultKind::index`; `kind` 0 = empty slot).
+    pub faults: [FaultLabel; FAULT_SLOTS],
 }
 
 impl Image {
     pub fn set_sample(&mut self, s: &Sample) {
         self.tick = s.tick;
+        self.sample_wall_time_ns = s.wall_time_ns;
         self.v_n_meas_m_s = s.v_n_m_s;
         self.m_gn_meas_nm = s.m_gn_nm;
         self.m_gp_meas_nm = s.m_gp_nm;
@@ -65,6 +77,7 @@ impl Image {
         self.f_max_n = t.f_max_n;
         self.f_min_n = t.f_min_n;
         self.k_z = t.k_z;
+        self.faults = t.faults;
     }
 
     pub fn set_status(&mut self, s: &Status) {
@@ -77,7 +90,11 @@ impl Image {
         self.breaker_closed = s.breaker_closed == 1;
         self.controller_alive = s.controller_alive == 1;
         self.numerical_fault = s.numerical_fault == 1;
+        self.lateness_p99_ns = s.health.lateness_ns[P99];
+        self.misses = s.health.misses;
+        self.overruns = s.health.overruns;
         for (d, x) in s.drives.iter().enumerate() {
+            self.thermal_fraction[d] = x.thermal_fraction;
             self.trip_code[d] = x.trip_code;
             self.contactor[d] = x.contactor == 1;
             self.control_voltage[d] = x.control_voltage == 1;

@@ -120,7 +120,8 @@ pub enum FaultCmd {
 
 #[derive(Debug, Args)]
 pub struct InjectArgs {
-    /// Fault id: U1–U6, PS (phase sag), PL (phase loss).
+    /// Fault id, with its target where it takes one (`fault list`): `U2`, `KW:d1`, `TS:v_n`,
+    /// `CB:both:120m`.
     pub fault: String,
     /// Magnitude in the fault's unit (default: the catalogue's).
     #[arg(long)]
@@ -137,7 +138,7 @@ pub struct InjectArgs {
     /// Incipient fault: rise linearly over this time (`10s`); default: abrupt.
     #[arg(long)]
     pub ramp: Option<String>,
-    /// Drives a phase fault acts on, e.g. `0` or `0,2` (default: all).
+    /// Drives a drive fault (PS, PL, KW, KO) acts on, e.g. `0` or `0,2` (default: all).
     #[arg(long)]
     pub drives: Option<String>,
 }

@@ -3,7 +3,10 @@
 use crate::cli::{Cli, Cmd, ControlArg, FaultCmd, InjectArgs, ScenarioCmd, SnapshotCmd, TimeCmd};
 use crate::output::{self, Rejected};
 use anyhow::{Context, Result, anyhow, bail};
-use bus::catalog::{CATALOGUE, ControlMode, FaultKind, SCENARIOS, Scenario, parse_duration_ns};
+use bus::catalog::{
+    CATALOGUE, ControlMode, FaultKind, ParsedTarget, SCENARIOS, Scenario, TargetKind, parse_duration_ns,
+    parse_fault_target,
+};
 use bus::client::Bus;
 use bus::wire::*;
 use std::time::Duration;
@@ -108,8 +111,26 @@ fn parse_kind(s: &str) -> Result<FaultKind> {
 }
 
 fn inject(a: &InjectArgs) -> Result<(String, HmiRequest, Option<String>)> {
-    let kind = parse_kind(&a.fault)?;
+    // `TS:v_n`, `CB:both:120m`, `KW:d1`: the id, then the target of the fault-spec grammar.
+    let (id, target) = match a.fault.split_once(':') {
+        Some((id, t)) => (id, Some(t)),
+        None => (a.fault.as_str(), None),
+    };
+    let kind = parse_kind(id)?;
     let info = kind.info();
+    let target = target
+        .map(|t| parse_fault_target(info.id, info.target, t))
+        .transpose()
+        .map_err(anyhow::Error::msg)?;
+    if target.is_none() && matches!(info.target, TargetKind::Channel | TargetKind::ChainPosition) {
+        bail!(
+            "{} needs a target: {} (e.g. `{}:{}`)",
+            info.id,
+            info.target.syntax(),
+            info.id,
+            example_target(info.target)
+        );
+    }
     if let Some(m) = a.magnitude {
         let (lo, hi) = info.magnitude_range;
         if !m.is_finite() || m < lo || m > hi {
@@ -142,7 +163,23 @@ fn inject(a: &InjectArgs) -> Result<(String, HmiRequest, Option<String>)> {
         }
         r.flags |= mask << HMI_DRIVE_MASK_SHIFT;
     }
-    Ok((format!("fault inject {}", info.id), r, Some(info.name.to_string())))
+    match target {
+        Some(ParsedTarget::Drives(mask)) if a.drives.is_none() => r = r.on_drives(mask),
+        Some(ParsedTarget::Drives(_)) => bail!("{}: give the drives once, as `:d…` or --drives", a.fault),
+        Some(ParsedTarget::Other(t)) => r = r.at_target(&t),
+        None => {}
+    }
+    let suffix = a.fault.find(':').map_or("", |i| a.fault[i..].trim());
+    Ok((format!("fault inject {}{suffix}", info.id), r, Some(info.name.to_string())))
+}
+
+fn example_target(kind: TargetKind) -> &'static str {
+    match kind {
+        TargetKind::Channel => "v_n",
+        TargetKind::ChainPosition => "upper:120m",
+        TargetKind::Drives => "d0",
+        TargetKind::None => "",
+    }
 }
 
 fn time(mode: &TimeCmd) -> Result<(String, HmiRequest, Option<String>)> {
@@ -184,17 +221,26 @@ fn list_faults(cli: &Cli) {
     if cli.json {
         let v: Vec<_> = CATALOGUE
             .iter()
-            .map(|f| serde_json::json!({"id": f.id, "name": f.name, "unit": f.magnitude_unit,
-                "default_magnitude": f.default_magnitude, "range": [f.magnitude_range.0, f.magnitude_range.1]}))
+            .map(|f| {
+                serde_json::json!({"id": f.id, "name": f.name, "target": f.target.name(),
+                "unit": f.magnitude_unit, "default_magnitude": f.default_magnitude,
+                "range": [f.magnitude_range.0, f.magnitude_range.1]})
+            })
             .collect();
         println!("{}", serde_json::Value::Array(v));
         return;
     }
-    println!("{:<4} {:<50} {:>9}  unit (allowed)", "id", "fault", "default");
+    println!("{:<4} {:<50} {:<14} {:>9}  unit (allowed)", "id", "fault", "target", "default");
     for f in &CATALOGUE {
         println!(
-            "{:<4} {:<50} {:>9}  {} ({} … {})",
-            f.id, f.name, f.default_magnitude, f.magnitude_unit, f.magnitude_range.0, f.magnitude_range.1
+            "{:<4} {:<50} {:<14} {:>9}  {} ({} … {})",
+            f.id,
+            f.name,
+            f.target.name(),
+            f.default_magnitude,
+            f.magnitude_unit,
+            f.magnitude_range.0,
+            f.magnitude_range.1
         );
     }
 }

@@ -100,6 +100,7 @@ pub fn run(cli: &Cli, file: &Path, duration: Duration, timeout: Duration) -> Res
                 f.activation.end_ns = l.end_ns;
                 f.activation.ramp_ns = l.ramp_ns;
                 f.drive_mask = l.drive_mask;
+                f.target = bus::convert::fault_target::of_label(l).unwrap_or_default();
             }
             inputs.entry(*k).or_default().push(Command::InjectFault(f));
             false

@@ -1,7 +1,8 @@
 //! `scraper-hmi status`: one look at the node's latest `Status` and `Sample`.
 
 use crate::cli::Cli;
-use anyhow::{Result, anyhow};
+use anyhow::Result;
+use bus::BusError;
 use bus::catalog::CATALOGUE;
 use bus::catalog::{RunState, TripKind};
 use bus::client::Bus;
@@ -79,9 +80,10 @@ pub fn fetch(instance: &str, timeout: Duration) -> Result<(Status, Option<Sample
     let bus = Bus::open(instance)?;
     let status = bus.status(4)?;
     let samples = bus.samples(4)?;
-    let s = status
-        .recv_timeout(timeout)?
-        .ok_or_else(|| anyhow!("instance `{instance}`: the node published no status within {timeout:?}"))?;
+    // A live node publishes a status at least every status period (paused and waiting ones
+    // too): none within the timeout is a node out of reach (a cut link, a hung node), exit 3.
+    let s =
+        status.recv_timeout(timeout)?.ok_or_else(|| BusError::NoNode { instance: instance.to_owned() })?;
     let s = status.latest()?.unwrap_or(s);
     let sample = samples.recv_timeout(Duration::from_millis(50).min(timeout))?;
     Ok((s, samples.latest()?.or(sample)))
@@ -96,7 +98,11 @@ pub fn fetch_gateway(instance: &str) -> Result<Option<GatewayStatus>> {
 
 /// The protocol a gateway speaks, by its wire code.
 fn protocol_name(code: u8) -> &'static str {
-    if code == GATEWAY_MODBUS { "modbus" } else { "unknown" }
+    match code {
+        GATEWAY_MODBUS => "modbus",
+        GATEWAY_OPCUA => "opcua",
+        _ => "unknown",
+    }
 }
 
 pub fn gateway_json(g: &GatewayStatus) -> serde_json::Value {

@@ -38,6 +38,21 @@ pub enum Error {
     /// A phase fault's drive mask that names no valid drive.
     #[error("{id}: drive mask {mask:#b} names no valid drive")]
     FaultDriveMask { id: &'static str, mask: u8 },
+    /// A fault target that does not parse for its kind (`expected` is the kind's syntax).
+    #[error("{id} target `{text}` invalid: expected {expected}")]
+    FaultTarget { id: &'static str, text: String, expected: &'static str },
+    /// A target given to a fault that acts on the whole plant.
+    #[error("{id} takes no target (got `{text}`)")]
+    FaultTakesNoTarget { id: &'static str, text: String },
+    /// A channel or chain fault without its target.
+    #[error("{id} needs a target: {expected}")]
+    FaultNeedsTarget { id: &'static str, expected: &'static str },
+    /// A chain position beyond the chain's length.
+    #[error("{id}: position {position_m} m lies beyond the chain (0 … {length_m} m from the tail)")]
+    FaultPosition { id: &'static str, position_m: f64, length_m: f64 },
+    /// A magnitude in a fault spec (`U2=0.8`) that is not a number.
+    #[error("{id} magnitude `{text}` is not a number")]
+    FaultMagnitudeText { id: &'static str, text: String },
     /// Bytes that do not decode as the expected value (the decoder's reason).
     #[error("{reason}")]
     Undecodable { reason: String },

@@ -19,6 +19,7 @@ pub mod equivalent_circuit;
 pub mod error;
 pub mod fault;
 pub mod grammar;
+pub mod integrator;
 pub mod outputs;
 pub mod params;
 pub mod plant;
@@ -30,6 +31,7 @@ pub mod simulation;
 pub mod snapshot;
 pub mod state;
 pub mod switchgear;
+pub mod transducer_faults;
 pub mod transducers;
 pub mod vecmath;
 

@@ -43,7 +43,9 @@ pub struct Outputs {
     /// The same without noise (the truth the transducers saw).
     pub truth: [f64; CHANNELS],
     /// Active faults at t (bit = fault kind index).
-    pub fault_mask: u16,
+    pub fault_mask: u32,
+    /// The faults in force (with their targets, for the labels).
+    pub faults: crate::fault::FaultTable,
     pub run_state: RunState,
     pub control_mode: ControlMode,
     /// Whether each drive's main contactor conducts.
@@ -82,6 +84,7 @@ impl Default for Outputs {
             measured: [0.0; CHANNELS],
             truth: [0.0; CHANNELS],
             fault_mask: 0,
+            faults: Default::default(),
             run_state: RunState::Stopped,
             control_mode: ControlMode::Local,
             contactor_closed: [false; DRIVES],

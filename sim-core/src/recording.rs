@@ -15,7 +15,7 @@ use crate::transducers::CHANNELS;
 use serde::{Deserialize, Serialize};
 
 pub const MAGIC: [u8; 8] = *b"SCRREC\0\0";
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 const FRAME_HEAD: usize = 4 + 8;
 /// The largest frame body a reader accepts (a corrupted length must not allocate gigabytes).
 pub const MAX_FRAME: usize = 64 << 20;
@@ -49,6 +49,10 @@ pub enum Record {
     Dropped { tick: u64, records: u64 },
     /// The run ended cleanly after `last_tick` with this state checksum.
     End { last_tick: u64, state_checksum: u64 },
+    /// A fault detector's verdict on `tick`, as published on `scraper/<instance>/alarms`:
+    /// `alarm` 1 or 0, the diagnosed `fault_code` (1 = U1 …, 0 = none) and its own `score`.
+    /// Added after the first recordings, as the last variant: files without it read as before.
+    Alarm { tick: u64, alarm: u8, fault_code: u8, score: f64 },
 }
 
 /// Why a recording cannot be read (beyond its intact prefix).
@@ -106,15 +110,17 @@ pub struct Recording {
 }
 
 impl Recording {
-    /// The latest tick any intact record names.
+    /// The latest tick any intact record of the node names (a detector's `Alarm` names the
+    /// tick it judged, which the node had already stepped, and is not counted).
     pub fn last_tick(&self) -> Option<u64> {
         self.records
             .iter()
-            .map(|r| match r {
+            .filter_map(|r| match r {
                 Record::Input { tick, .. } | Record::Sample { tick, .. } | Record::Dropped { tick, .. } => {
-                    *tick
+                    Some(*tick)
                 }
-                Record::End { last_tick, .. } => *last_tick,
+                Record::End { last_tick, .. } => Some(*last_tick),
+                Record::Alarm { .. } => None,
             })
             .max()
     }
@@ -278,12 +284,26 @@ mod tests {
     }
 
     #[test]
+    fn alarms_round_trip_and_do_not_move_the_last_tick() {
+        let mut f = sample_file();
+        let a = Record::Alarm { tick: 29, alarm: 1, fault_code: 2, score: 3.5 };
+        f.extend_from_slice(&encode_block(&[
+            a.clone(),
+            Record::Alarm { tick: 900, alarm: 0, fault_code: 0, score: 0.0 },
+        ]));
+        let r = decode(&f).unwrap();
+        assert_eq!(r.damage, None);
+        assert_eq!(r.records[33], a);
+        assert_eq!(r.last_tick(), Some(29));
+    }
+
+    #[test]
     fn wrong_version_and_magic() {
         let mut f = sample_file();
         f[8] = 7;
         assert_eq!(
             decode(&f).unwrap_err().to_string(),
-            "recording format version 7 at offset 8, this build reads version 1"
+            "recording format version 7 at offset 8, this build reads version 2"
         );
         assert_eq!(decode(b"nonsense").unwrap_err(), RecordingError::BadMagic);
         let f = sample_file();

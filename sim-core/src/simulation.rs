@@ -3,13 +3,18 @@
 
 use crate::command::{Command, ControlFrame, ControlMode, Refusal, Verdict};
 use crate::fault::FaultKind;
+use crate::integrator::{Lanes, Scratch};
 use crate::outputs::{MAX_COMMANDS_PER_TICK, OperatorCommand, Outputs};
 use crate::params::Params;
+use crate::plant::chain_faults::ChainFaults;
 use crate::plant::{AUX_DRIVE, DRIVES, Plant, PlantSignals, STATES_PER_DRIVE, StageInputs, W_M, supply};
 use crate::profile::Ramp;
 use crate::rms::SlidingRms;
 use crate::state::SimState;
-use crate::switchgear::{ProtectionRelay, RunState, Sequencer, Trip, TripKind, run_state::RunInputs};
+use crate::switchgear::{
+    ProtectionRelay, RunState, Sequencer, Trip, TripKind, contactor_faults, run_state::RunInputs,
+};
+use crate::transducer_faults;
 use crate::transducers::{CHANNELS, Channel, Transducers};
 
 /// The discrete inputs of one tick.
@@ -24,14 +29,6 @@ pub const MAX_LOAD: f64 = 2.0;
 /// Longest load ramp (ns): one hour.
 pub const MAX_RAMP_NS: u64 = 3_600_000_000_000;
 
-/// RK4 work vectors, allocated once.
-#[derive(Debug, Clone)]
-struct Scratch {
-    k: [Vec<f64>; 4],
-    tmp: Vec<f64>,
-    before: Vec<f64>,
-}
-
 /// A running simulation of the conveyor.
 #[derive(Debug, Clone)]
 pub struct Simulation {
@@ -41,11 +38,14 @@ pub struct Simulation {
     state: SimState,
     transducers: Transducers,
     scratch: Scratch,
+    /// Which build of the RK4 substep runs (the same bits either way).
+    lanes: Lanes,
     outputs: Outputs,
     signals: PlantSignals,
     h_ns: u64,
     tick_ns: u64,
-    period_ns: u64,
+    /// sin θ, cos θ of the supply at the RK4 stage times (every h/2).
+    supply_table: supply::SinCosTable,
     substeps_per_tick: u32,
     substeps_per_sample: u64,
     v_ref: f64,
@@ -81,6 +81,7 @@ impl Simulation {
             rms: (0..3 * DRIVES).map(|_| SlidingRms::new(window)).collect(),
             conducted: [[false; 2]; DRIVES],
             last_conducted_ns: [None; DRIVES],
+            contacts_closed: [false; DRIVES],
             run_state: RunState::Stopped,
             streams,
             held,
@@ -97,20 +98,18 @@ impl Simulation {
         transducers.restore(&state.streams, &state.held);
         let h_ns = params.substep_ns();
         let sample_ns = (1.0e9 / params.transducers.sample_rate_hz).round() as u64;
+        let period_ns = (1.0e9 / params.supply.frequency_hz).round() as u64;
         let mut sim = Self {
             plant,
             seed,
             transducers,
-            scratch: Scratch {
-                k: std::array::from_fn(|_| vec![0.0; n]),
-                tmp: vec![0.0; n],
-                before: vec![0.0; n],
-            },
+            scratch: Scratch::new(n),
+            lanes: Lanes::detect(),
             outputs: Outputs::default(),
             signals: PlantSignals::default(),
             h_ns,
             tick_ns: params.tick_ns(),
-            period_ns: (1.0e9 / params.supply.frequency_hz).round() as u64,
+            supply_table: supply::SinCosTable::new(period_ns, h_ns / 2, params.supply.phase_angle_rad),
             substeps_per_tick: params.substeps_per_tick(),
             substeps_per_sample: sample_ns / h_ns,
             v_ref: params.reference_speed_m_s(),
@@ -118,9 +117,16 @@ impl Simulation {
             params,
         };
         let st = sim.stage_at(sim.now_ns(), sim.state.conducted);
-        sim.signals = sim.plant.signals(&sim.state.x, &st);
+        sim.signals = sim.plant.derivatives(&sim.state.x, &mut sim.scratch.k[0], &st);
+        sim.scratch.first_stage = Some(st);
         sim.fill_outputs();
         sim
+    }
+
+    /// Which build of the RK4 substep runs: the widest the CPU has by default. Both give the same
+    /// bits; tests and benchmarks pick one.
+    pub fn set_lanes(&mut self, lanes: Lanes) {
+        self.lanes = lanes;
     }
 
     pub fn params(&self) -> &Params {
@@ -184,11 +190,7 @@ impl Simulation {
             }
         }
         StageInputs {
-            supply_sin_cos: supply::sin_cos(supply::angle(
-                t_ns,
-                self.period_ns,
-                self.params.supply.phase_angle_rad,
-            )),
+            supply_sin_cos: self.supply_table.at(t_ns),
             line_voltage_v: self.bus_voltage(t_ns),
             phase_scale,
             conducts,
@@ -196,6 +198,7 @@ impl Simulation {
             friction_lower: self.params.resistance.friction_a + f.effect(FaultKind::LowerGutterDust, t_ns),
             material_kg_per_m: self.params.material.mass_kg_per_m
                 + f.effect(FaultKind::MaterialOverload, t_ns),
+            chain_faults: ChainFaults::at(f, t_ns, &self.plant.chain, self.h_ns as f64 * 1.0e-9),
         }
     }
 
@@ -218,15 +221,27 @@ impl Simulation {
         }
     }
 
-    /// Whether each drive's main contactor conducts, and per axis with phase loss.
+    /// Whether each drive's main contactor's contacts are closed: as commanded (control voltage,
+    /// contactor, no trip), unless a contactor fault (KW, KO) holds them.
+    fn contacts(&self, now_ns: u64) -> [bool; DRIVES] {
+        let s = &self.state;
+        let commanded = std::array::from_fn(|d| {
+            let (u_s, k) = self.requested(d, now_ns);
+            u_s && k && s.trips[d].is_none()
+        });
+        contactor_faults::contacts(&s.faults, now_ns, commanded, s.contacts_closed)
+    }
+
+    /// Whether each drive conducts (contacts closed, breaker closed, no e-stop), and per axis
+    /// with phase loss.
     fn conduction(&self, now_ns: u64) -> ([bool; DRIVES], [[bool; 2]; DRIVES]) {
         let s = &self.state;
         let loss = s.faults.get(FaultKind::PhaseLoss).filter(|f| f.activation.is_active(now_ns));
+        let contacts = self.contacts(now_ns);
         let mut drive = [false; DRIVES];
         let mut axes = [[false; 2]; DRIVES];
         for d in 0..DRIVES {
-            let (u_s, k) = self.requested(d, now_ns);
-            drive[d] = u_s && k && s.trips[d].is_none() && s.breaker_closed && !s.estop;
+            drive[d] = contacts[d] && s.breaker_closed && !s.estop;
             let alpha_open = loss.is_some_and(|f| f.acts_on_drive(d));
             axes[d] = [drive[d] && !alpha_open, drive[d]];
         }
@@ -260,6 +275,7 @@ impl Simulation {
     /// One RK4 substep from `t_ns`, then protections and sampling at its end.
     fn substep(&mut self, t_ns: u64) {
         let (drive_on, axes) = self.conduction(t_ns);
+        self.state.contacts_closed = self.contacts(t_ns);
         // An axis that has just stopped conducting: i_s = 0, so ψ_s follows the rotor (docs/model.md §3).
         for d in 0..DRIVES {
             for axis in 0..2 {
@@ -267,6 +283,7 @@ impl Simulation {
                     let o = d * STATES_PER_DRIVE + axis * 3;
                     let x = &mut self.state.x;
                     x[o] = self.plant.motor.open_stator_flux(x[o + 1], x[o + 2]);
+                    self.scratch.first_stage = None;
                 }
             }
         }
@@ -281,15 +298,22 @@ impl Simulation {
         let s2 = self.stage_at(t_ns + self.h_ns / 2, axes);
         let s3 = self.stage_at(t_ns + self.h_ns, axes);
         self.scratch.before.copy_from_slice(&self.state.x);
-        rk4(&self.plant, &mut self.state.x, &mut self.scratch, h, [&s1, &s2, &s3]);
-        // A fold, not `all`: no early exit, so the check vectorises.
-        if !self.state.x.iter().fold(true, |ok, v| ok & v.is_finite()) {
-            // Quarantine: keep the last finite state and report it, never a NaN downstream.
-            self.state.x.copy_from_slice(&self.scratch.before);
-            self.state.numerical_fault = true;
+        let k1_current = self.scratch.first_stage.as_ref().is_some_and(|s| s.same_bits(&s1));
+        if !k1_current {
+            self.plant.derivatives(&self.state.x, &mut self.scratch.k[0], &s1);
         }
+        // The signals at the step end come with the next step's first stage.
+        match self.lanes.step(&self.plant, &mut self.state.x, &mut self.scratch, h, [&s1, &s2, &s3]) {
+            Some(signals) => self.signals = signals,
+            None => {
+                // Quarantine: keep the last finite state and report it, never a NaN downstream.
+                self.state.x.copy_from_slice(&self.scratch.before);
+                self.state.numerical_fault = true;
+                self.signals = self.plant.derivatives(&self.state.x, &mut self.scratch.k[0], &s3);
+            }
+        }
+        self.scratch.first_stage = Some(s3);
         let t_end = t_ns + self.h_ns;
-        self.signals = self.plant.signals(&self.state.x, &s3);
         self.protect(h, drive_on, &s3);
         let substep_index = t_end / self.h_ns;
         if substep_index.is_multiple_of(self.substeps_per_sample) {
@@ -299,7 +323,8 @@ impl Simulation {
             sigma[Channel::Mgp as usize] = f.effect(FaultKind::MgpTransducer, t_end);
             sigma[Channel::Mgn as usize] = f.effect(FaultKind::MgnTransducer, t_end);
             sigma[Channel::Vn as usize] = f.effect(FaultKind::VnTransducer, t_end);
-            self.transducers.sample(&truth, &sigma);
+            let channel_faults = transducer_faults::at(f, t_end);
+            self.transducers.sample_faulty(&truth, &sigma, &channel_faults, t_end);
         }
     }
 
@@ -416,17 +441,21 @@ impl Simulation {
             } && !st.estop;
         }
         let chain = &st.x[Plant::chain_offset()..];
-        let (mut fmax, mut fmin) = (f64::NEG_INFINITY, f64::INFINITY);
-        for j in 0..self.plant.chain.nodes() {
-            let f = self.plant.chain.spring_force(chain, j);
-            fmax = fmax.max(f);
-            fmin = fmin.min(f);
-        }
+        let chain_faults = ChainFaults::at(&st.faults, now, &self.plant.chain, self.h_ns as f64 * 1.0e-9);
+        let (fmax, fmin) = if chain_faults.is_none() {
+            self.plant.chain.spring_force_range(chain)
+        } else {
+            // A parted segment carries only what is left of its tension.
+            (0..self.plant.chain.nodes())
+                .map(|j| self.plant.chain.spring_force(chain, j) * chain_faults.tension_scale(j))
+                .fold((f64::NEG_INFINITY, f64::INFINITY), |(hi, lo), f| (hi.max(f), lo.min(f)))
+        };
         o.spring_force_max_n = fmax;
         o.spring_force_min_n = fmin;
         o.measured = *self.transducers.held();
         o.truth = truth;
         o.fault_mask = st.faults.active_mask(now);
+        o.faults = st.faults;
         o.run_state = st.run_state;
         o.control_mode = st.control_mode;
         o.contactor_closed = drive_on;
@@ -518,7 +547,7 @@ impl Simulation {
                 self.state.load = self.state.load.retarget(now, target, ramp_ns);
             }
             Command::InjectFault(spec) => {
-                spec.validate().map_err(|_| Refusal::InvalidValue)?;
+                spec.validate_for(&self.params).map_err(|_| Refusal::InvalidValue)?;
                 self.state.faults.insert(spec);
             }
             Command::ClearFault(kind) => self.state.faults.clear(kind),
@@ -636,28 +665,5 @@ impl Simulation {
     pub fn total_resistance_n(&self) -> f64 {
         let st = self.stage_at(self.now_ns(), self.state.conducted);
         self.plant.chain.total_resistance(&self.state.x[Plant::chain_offset()..], &st)
-    }
-}
-
-/// Classical RK4 over the three distinct stage times [t, t + h/2, t + h].
-fn rk4(plant: &Plant, x: &mut [f64], s: &mut Scratch, h: f64, st: [&StageInputs; 3]) {
-    let [k1, k2, k3, k4] = &mut s.k;
-    let tmp = &mut s.tmp;
-    // Zipped slices, so that the combinations need no bounds checks and vectorise.
-    let euler = |tmp: &mut [f64], x: &[f64], k: &[f64], dt: f64| {
-        for ((t, &x), &k) in tmp.iter_mut().zip(x).zip(k) {
-            *t = x + dt * k;
-        }
-    };
-    plant.derivatives(x, k1, st[0]);
-    euler(tmp, x, k1, 0.5 * h);
-    plant.derivatives(tmp, k2, st[1]);
-    euler(tmp, x, k2, 0.5 * h);
-    plant.derivatives(tmp, k3, st[1]);
-    euler(tmp, x, k3, h);
-    plant.derivatives(tmp, k4, st[2]);
-    let sixth = h / 6.0;
-    for ((((x, &a), &b), &c), &d) in x.iter_mut().zip(&*k1).zip(&*k2).zip(&*k3).zip(&*k4) {
-        *x += sixth * (a + 2.0 * b + 2.0 * c + d);
     }
 }

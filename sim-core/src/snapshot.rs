@@ -11,8 +11,9 @@ use crate::state::SimState;
 use serde::{Deserialize, Serialize};
 
 pub const MAGIC: [u8; 8] = *b"SCRSNAP\0";
-/// Bumped whenever [`SimState`] or [`Params`] change shape.
-pub const FORMAT_VERSION: u32 = 2;
+/// Bumped whenever [`SimState`] or [`Params`] change shape (4: `chain.slack`, `[sprocket]`,
+/// the contactor faults' `contacts_closed`).
+pub const FORMAT_VERSION: u32 = 4;
 const HEADER_LEN: usize = 8 + 4 + 8 + 8;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

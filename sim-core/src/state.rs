@@ -38,6 +38,9 @@ pub struct SimState {
     pub conducted: [[bool; 2]; DRIVES],
     /// Per drive: sim time at which it last conducted (ns), for the sequencer's restart lockout.
     pub last_conducted_ns: [Option<u64>; DRIVES],
+    /// Per drive: the main contactor's contacts closed after the last substep (a welded one,
+    /// KW, stays so whatever the supply upstream does).
+    pub contacts_closed: [bool; DRIVES],
     pub run_state: RunState,
     pub streams: [StreamPosition; CHANNELS],
     pub held: [f64; CHANNELS],

@@ -6,6 +6,7 @@
 //! the platform's ln/exp), so samples are bit-identical across machines.
 
 use crate::params::Params;
+use crate::transducer_faults::{self, ChannelFault};
 use rand::rngs::ChaCha8Rng;
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
@@ -86,16 +87,40 @@ impl Transducers {
 
     /// Samples every channel from the true values `x`; `sigma_multiplier` is U4–U6's effect.
     pub fn sample(&mut self, x: &[f64; CHANNELS], sigma_multiplier: &[f64; CHANNELS]) {
+        self.sample_faulty(x, sigma_multiplier, &[ChannelFault::default(); CHANNELS], 0);
+    }
+
+    /// [`Self::sample`] at sim time `t_ns` with the transducer faults TS–TP of each channel
+    /// (src/transducer_faults.rs); a neutral channel takes exactly the healthy path.
+    pub fn sample_faulty(
+        &mut self,
+        x: &[f64; CHANNELS],
+        sigma_multiplier: &[f64; CHANNELS],
+        faults: &[ChannelFault; CHANNELS],
+        t_ns: u64,
+    ) {
         for c in 0..CHANNELS {
             // One draw per instant even with noise off keeps every stream's position the same.
             let z = standard_normal(&mut self.rngs[c]);
-            self.held[c] = if self.enabled {
-                let s = &self.specs[c];
-                let sigma = s.reference * self.noise_ratio * sigma_multiplier[c];
-                let y = (x[c] + sigma * z).clamp(s.min, s.max);
-                libm::round(y / self.steps[c]) * self.steps[c]
+            let s = &self.specs[c];
+            let y = if self.enabled {
+                x[c] + s.reference * self.noise_ratio * sigma_multiplier[c] * z
             } else {
                 x[c]
+            };
+            let y = if faults[c].is_neutral() {
+                y
+            } else {
+                match faults[c].apply(y, s.reference, transducer_faults::spike_draw(self.seed, c, t_ns)) {
+                    Some(y) => y,
+                    None => continue,
+                }
+            };
+            self.held[c] = if self.enabled {
+                let y = y.clamp(s.min, s.max);
+                libm::round(y / self.steps[c]) * self.steps[c]
+            } else {
+                y
             };
         }
     }

@@ -7,25 +7,28 @@
 //! apply at their ticks. Faults are injected at T (an onset `U2@25s` is absolute sim time; one
 //! without an onset acts at once); `U0` adds none, so the faults already in the snapshot go on.
 
+use super::batch_merge::BatchCmd;
+use super::batch_shard::{self, Shard};
 use crate::common::CommonArgs;
-use crate::dataset::manifest::{self, FaultEntry, Manifest, RunEntry};
-use crate::dataset::row::{self, HEADER};
-use crate::dataset::run::{self, RunSpec};
+use crate::dataset::manifest::{Manifest, RunEntry};
+use crate::dataset::plan::MatrixText;
+use crate::dataset::run::RunSpec;
+pub use crate::dataset::sink::Format;
+use crate::dataset::write::{write_manifest, write_run};
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use sha2::{Digest, Sha256};
-use sim_core::scenario::SCENARIOS;
+use sim_core::Params;
 use sim_core::snapshot::Snapshot;
-use sim_core::transducers::channel_specs;
-use sim_core::{Outputs, Params, Scenario, grammar};
-use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 #[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true)]
 pub struct BatchArgs {
+    #[command(subcommand)]
+    pub command: Option<BatchCmd>,
     /// `all` or a list, e.g. `S1,S4`.
     #[arg(long, default_value = "all")]
     pub scenarios: String,
@@ -45,8 +48,9 @@ pub struct BatchArgs {
     /// Output directory (created if missing).
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
+    /// `mcap`: one MCAP file a run (samples, truth, status, events; docs/mcap.md).
     #[arg(long, value_enum, default_value = "csv")]
-    pub format: Format,
+    pub format: BatchFormat,
     /// Keep every Nth tick.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
     pub every: u64,
@@ -56,9 +60,38 @@ pub struct BatchArgs {
     /// Continue every run from this snapshot (`scraper-hmi snapshot save FILE`).
     #[arg(long, value_name = "FILE")]
     pub from_snapshot: Option<PathBuf>,
+    /// Run only shard I of N (I from 0, e.g. `$SLURM_ARRAY_TASK_ID/8`): the runs of the matrix
+    /// whose position modulo N is I, and `shard.json` instead of `manifest.json`. `batch merge`
+    /// joins the shards.
+    #[arg(long, value_name = "I/N", allow_hyphen_values = true)]
+    pub shard: Option<String>,
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
+}
+
+/// What a run is written as: a dataset file, or an MCAP session.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum BatchFormat {
+    Csv,
+    Parquet,
+    Mcap,
+}
+
+impl BatchFormat {
+    /// The file extension, without the dot.
+    pub fn extension(self) -> &'static str {
+        match self {
+            BatchFormat::Csv => "csv",
+            BatchFormat::Parquet => "parquet",
+            BatchFormat::Mcap => "mcap",
+        }
+    }
+
+    /// The file a run of `spec` is written to.
+    pub fn file_name(self, spec: &RunSpec) -> String {
+        format!("{}.{}", spec.stem(), self.extension())
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -67,13 +100,11 @@ pub enum OnOff {
     Off,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum Format {
-    Csv,
-    Parquet,
-}
-
 pub fn run(common: &CommonArgs, args: &BatchArgs) -> Result<()> {
+    if let Some(BatchCmd::Merge(m)) = &args.command {
+        return super::batch_merge::run(common, m);
+    }
+    let shard = args.shard.as_deref().map(Shard::parse).transpose()?;
     let snapshot = match &args.from_snapshot {
         Some(path) => {
             if !common.overrides.is_empty() || args.noise.is_some() {
@@ -93,39 +124,32 @@ pub fn run(common: &CommonArgs, args: &BatchArgs) -> Result<()> {
     if let Some(n) = args.noise {
         params.transducers.noise_enabled = n == OnOff::On;
     }
-    if args.format == Format::Parquet {
-        bail!(
-            "--format parquet is not built in (arrow and parquet take minutes to build on 2 cores); use --format csv, which pandas reads directly"
-        );
-    }
-    let specs = plan(&params, args, snapshot.as_ref())?;
+    let matrix = plan(&params, args, snapshot.as_ref())?;
+    let specs = shard.map_or_else(|| matrix.clone(), |s| s.pick(&matrix));
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create output directory {}", args.out.display()))?;
+    if let Some(s) = shard {
+        batch_shard::prepare(&args.out, s)?;
+    }
     let jobs =
         args.jobs.map_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()), |j| j as usize);
     let started = std::time::Instant::now();
-    let entries = execute(&params, snapshot.as_ref(), &specs, &args.out, args.every, jobs)?;
-    let m = Manifest {
-        tool: "scraper-sim",
-        tool_version: env!("CARGO_PKG_VERSION"),
-        params_sha256: manifest::params_hash(&params),
-        noise: params.transducers.noise_enabled,
-        duration_s: specs.first().map_or(0.0, |s| s.ticks as f64 * params.tick_ns() as f64 * 1e-9),
-        every: args.every,
-        columns: HEADER.split(',').collect(),
-        params,
-        runs: entries,
+    let entries = execute(&params, snapshot.as_ref(), &specs, &args.out, args.every, args.format, jobs)?;
+    let m = Manifest::new(params, &specs, args.every, entries);
+    let path = match shard {
+        Some(s) => batch_shard::write(&args.out, s, args, snapshot.as_ref(), &matrix, &m)?,
+        None => write_manifest(&args.out, &m)?,
     };
-    let path = args.out.join("manifest.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&m)? + "\n")
-        .with_context(|| format!("cannot write {}", path.display()))?;
     let rows: u64 = m.runs.iter().map(|r| r.rows).sum();
     let secs = started.elapsed().as_secs_f64();
     if args.json {
-        let summary = serde_json::json!({
+        let mut summary = serde_json::json!({
             "out": args.out, "runs": m.runs.len(), "rows": rows, "wall_s": secs, "jobs": jobs,
             "manifest": path,
         });
+        if let Some(s) = shard {
+            summary["shard"] = s.to_string().into();
+        }
         println!("{summary}");
     } else {
         println!("{} runs, {rows} rows in {secs:.2} s ({jobs} jobs) → {}", m.runs.len(), path.display());
@@ -134,60 +158,24 @@ pub fn run(common: &CommonArgs, args: &BatchArgs) -> Result<()> {
 }
 
 /// The runs of the matrix, in a fixed order (scenario, fault, seed).
-fn plan(params: &Params, args: &BatchArgs, snapshot: Option<&Snapshot>) -> Result<Vec<RunSpec>> {
-    let scenarios: Vec<Scenario> = if args.scenarios == "all" {
-        SCENARIOS.to_vec()
-    } else {
-        args.scenarios
-            .split(',')
-            .map(|s| s.trim().parse())
-            .collect::<Result<_, sim_core::Error>>()
-            .map_err(anyhow::Error::msg)?
+pub(crate) fn plan(params: &Params, args: &BatchArgs, snapshot: Option<&Snapshot>) -> Result<Vec<RunSpec>> {
+    let text = MatrixText {
+        scenarios: &args.scenarios,
+        faults: &args.faults,
+        seeds: args.seeds.as_deref(),
+        duration: &args.duration,
     };
-    let fault_items: Vec<&str> = if args.faults == "all" {
-        vec!["U0", "U1", "U2", "U3", "U4", "U5", "U6"]
-    } else {
-        args.faults.split(',').collect()
-    };
-    let faults: Vec<_> = fault_items
-        .iter()
-        .map(|f| sim_core::fault::parse_fault_arg(f.trim()))
-        .collect::<Result<_, sim_core::Error>>()
-        .map_err(|e| anyhow::anyhow!("--faults: {e}"))?;
-    let seeds = match (&args.seeds, snapshot) {
-        (None, None) => vec![1],
-        (None, Some(s)) => vec![s.seed],
-        (Some(text), _) => grammar::parse_seeds(text).map_err(|e| anyhow::anyhow!("--seeds: {e}"))?,
-    };
-    if let Some(s) = snapshot
-        && let Some(other) = seeds.iter().find(|&&seed| seed != s.seed)
-    {
-        bail!("--seeds: seed {other}: the snapshot carries seed {} (its noise streams continue)", s.seed);
-    }
-    let duration_ns =
-        grammar::parse_duration_ns(&args.duration).map_err(|e| anyhow::anyhow!("--duration: {e}"))?;
-    let ticks = duration_ns / params.tick_ns();
-    if ticks == 0 {
-        bail!("--duration {} is shorter than one tick", args.duration);
-    }
-    let mut specs = Vec::new();
-    for s in &scenarios {
-        for f in &faults {
-            for &seed in &seeds {
-                specs.push(RunSpec { scenario: *s, faults: f.clone(), seed, ticks });
-            }
-        }
-    }
-    Ok(specs)
+    crate::dataset::plan::plan(params, &text, snapshot.map(|s| s.seed))
 }
 
 /// Runs the specs over `jobs` threads; the manifest entries come back in plan order.
-fn execute(
+pub fn execute(
     params: &Params,
     snapshot: Option<&Snapshot>,
     specs: &[RunSpec],
     out: &Path,
     every: u64,
+    format: BatchFormat,
     jobs: usize,
 ) -> Result<Vec<RunEntry>> {
     let bar = ProgressBar::new(specs.len() as u64);
@@ -203,7 +191,7 @@ fn execute(
                 loop {
                     let i = next.fetch_add(1, Ordering::Relaxed);
                     let Some(spec) = specs.get(i) else { break };
-                    let r = write_run(params, snapshot, spec, out, every);
+                    let r = write_run_as(params, snapshot, spec, out, every, format);
                     let failed = r.is_err();
                     results.lock().expect("no poisoned lock")[i] = Some(r);
                     bar.inc(1);
@@ -219,69 +207,19 @@ fn execute(
     results.into_inner().expect("no poisoned lock").into_iter().flatten().collect()
 }
 
-/// A writer that hashes what it writes and counts nothing else.
-struct Hashing<W: Write> {
-    inner: W,
-    hash: Sha256,
-}
-
-impl<W: Write> Write for Hashing<W> {
-    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        let n = self.inner.write(buf)?;
-        self.hash.update(&buf[..n]);
-        Ok(n)
-    }
-    fn flush(&mut self) -> std::io::Result<()> {
-        self.inner.flush()
-    }
-}
-
-fn write_run(
+/// One run in the chosen format: the dataset crate writes CSV and Parquet (as the Python wheel
+/// does); MCAP is the CLI's own.
+fn write_run_as(
     params: &Params,
     snapshot: Option<&Snapshot>,
     spec: &RunSpec,
     out: &Path,
     every: u64,
+    format: BatchFormat,
 ) -> Result<RunEntry> {
-    let name = spec.file_name();
-    let path = out.join(&name);
-    let file = std::fs::File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
-    let mut w = BufWriter::with_capacity(1 << 20, Hashing { inner: file, hash: Sha256::new() });
-    writeln!(w, "{HEADER}")?;
-    let channel = channel_specs(params);
-    let mut rows = 0u64;
-    let each = |o: &Outputs| {
-        if (o.tick + 1).is_multiple_of(every) {
-            rows += 1;
-            row::write_row(&mut w, o, &channel)?;
-        }
-        Ok(())
-    };
-    match snapshot {
-        Some(s) => simulate_from(s, spec, each),
-        None => run::simulate(params, spec, each),
+    match format {
+        BatchFormat::Csv => write_run(params, snapshot, spec, out, every, Format::Csv),
+        BatchFormat::Parquet => write_run(params, snapshot, spec, out, every, Format::Parquet),
+        BatchFormat::Mcap => crate::mcap_export::batch_run::write_run(params, snapshot, spec, out, every),
     }
-    .with_context(|| format!("cannot write {}", path.display()))?;
-    let hashing =
-        w.into_inner().map_err(|e| anyhow::anyhow!("cannot write {}: {}", path.display(), e.error()))?;
-    Ok(RunEntry {
-        file: name,
-        scenario: spec.scenario.id.to_string(),
-        fault: spec.fault_label(),
-        faults: spec.faults.iter().map(FaultEntry::of).collect(),
-        seed: spec.seed,
-        rows,
-        sha256: manifest::hex(&hashing.hash.finalize()),
-    })
-}
-
-/// One run continued from a snapshot at its tick T: the scenario's commands from T on (absolute
-/// ticks), the faults injected at T, `spec.ticks` ticks.
-fn simulate_from(
-    snapshot: &Snapshot,
-    spec: &RunSpec,
-    each: impl FnMut(&Outputs) -> std::io::Result<()>,
-) -> std::io::Result<()> {
-    let sim = snapshot.clone().restore().map_err(std::io::Error::other)?;
-    run::simulate_from(sim, spec, each)
 }

@@ -1,5 +1,8 @@
 //! `scraper-sim gateway modbus`: the Modbus TCP gateway in front of a node (see docs/modbus.md),
-//! and `--print-map` to print its register map.
+//! and `--print-map` to print its register map; `scraper-sim gateway opcua` (see [`opcua`]).
+
+mod foxglove;
+mod opcua;
 
 use crate::common::NoSimulator;
 use anyhow::{Context, Result};
@@ -20,6 +23,10 @@ pub struct GatewayArgs {
 pub enum Protocol {
     /// A Modbus TCP server that lets a PLC or SCADA system read and drive the node.
     Modbus(ModbusArgs),
+    /// An OPC UA server (opc.tcp) for SCADA systems, historians and PLCs: browse, subscribe, call.
+    Opcua(opcua::OpcuaArgs),
+    /// A WebSocket server (the Foxglove WebSocket protocol) for a live view in Foxglove or Lichtblick.
+    Foxglove(foxglove::FoxgloveArgs),
 }
 
 #[derive(Debug, Args)]
@@ -70,7 +77,11 @@ fn duration(name: &str, s: &str) -> Result<Duration> {
 }
 
 pub fn run(args: &GatewayArgs) -> Result<()> {
-    let Protocol::Modbus(a) = &args.protocol;
+    let a = match &args.protocol {
+        Protocol::Modbus(a) => a,
+        Protocol::Opcua(a) => return opcua::run(a),
+        Protocol::Foxglove(a) => return foxglove::run(a),
+    };
     if a.print_map {
         let format = if a.json {
             Format::Json

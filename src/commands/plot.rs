@@ -6,7 +6,7 @@
 //! `--normalised`. PNG or SVG, chosen by the extension of `--out`.
 
 mod data;
-mod figure;
+pub(crate) mod figure;
 
 use crate::common::CommonArgs;
 use anyhow::{Result, bail};
@@ -90,22 +90,18 @@ fn parse_scenario(s: &str) -> Result<Scenario, sim_core::Error> {
     s.trim().parse::<Scenario>()
 }
 
-/// Canonical fault id, as `batch` names its files: `U0`, a catalogue id, or catalogue ids joined
-/// by `+` in catalogue order (`u6+u2` → `U2+U6`).
+/// Canonical fault label, as `batch` names its files: `U0`, a catalogue id with its target, or
+/// several joined by `+` in catalogue order (`u6+u2` → `U2+U6`, `ts:V_N` → `TS:v_n`).
 fn parse_fault_id(s: &str) -> Result<String, String> {
     let s = s.trim();
     if s.eq_ignore_ascii_case("U0") {
         return Ok("U0".to_string());
     }
-    let mut mask = 0u16;
-    for part in s.split('+') {
-        let part = part.trim();
-        if part.eq_ignore_ascii_case("U0") {
-            return Err(format!("`{s}`: U0 (healthy) cannot be combined with faults"));
-        }
-        mask |= 1 << part.parse::<FaultKind>().map_err(|e| e.to_string())?.index();
+    if s.split('+').any(|part| part.trim().eq_ignore_ascii_case("U0")) {
+        return Err(format!("`{s}`: U0 (healthy) cannot be combined with faults"));
     }
-    Ok(sim_core::fault::label(mask))
+    let specs = sim_core::fault::parse_fault_arg(s).map_err(|e| e.to_string())?;
+    Ok(sim_core::fault::specs_label(&specs))
 }
 
 /// Legend label of a run: "S8 U0 (healthy)", "S8 U1 (supply drop)", "S8 U2+U6".
@@ -113,13 +109,14 @@ fn run_label(scenario: &Scenario, fault: &str) -> String {
     if fault == "U0" {
         return format!("{} U0 (healthy)", scenario.id);
     }
-    match fault.parse::<FaultKind>() {
+    let id = fault.split_once(':').map_or(fault, |(id, _)| id);
+    match id.parse::<FaultKind>() {
         Ok(kind) => format!("{} {} ({})", scenario.id, fault, kind.info().name),
         Err(_) => format!("{} {}", scenario.id, fault),
     }
 }
 
-fn output_format(out: &Path) -> Result<Format> {
+pub(crate) fn output_format(out: &Path) -> Result<Format> {
     let ext = out.extension().and_then(|e| e.to_str()).unwrap_or("");
     match ext.to_ascii_lowercase().as_str() {
         "png" => Ok(Format::Png),

@@ -1,6 +1,10 @@
 //! `scraper-sim replay FILE [--verify] [--out DIR]`: re-runs a recording offline from its
 //! inputs alone; `--verify` compares every recorded sample bit for bit; `--out` writes the
-//! replay as a batch dataset.
+//! replay as a batch dataset, with what a detector published during the run (the recording's
+//! `Alarm` records) as `alarms.csv` beside it, in the form `scraper-sim score --alarms` reads.
+//!
+//! `--mcap OUT.mcap` exports the replay as MCAP instead (src/mcap_export/from_recording.rs):
+//! a damaged recording exits 2 unless `--partial`, which exports its intact prefix.
 //!
 //! `--verify` exits 0 only when every byte of the file was read and every recorded sample (and
 //! the end record's state checksum) matches; 1 when a sample or the checksum differs; 2 when the
@@ -34,6 +38,13 @@ pub struct ReplayArgs {
     /// Keep every Nth tick in `--out`.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
     pub every: u64,
+    /// Export the replay as MCAP (samples, truth, status, events, alarms) into this file.
+    #[arg(long, value_name = "OUT.mcap", conflicts_with_all = ["verify", "out"])]
+    pub mcap: Option<PathBuf>,
+    /// With `--mcap`: export the intact prefix of a truncated or corrupted recording (without
+    /// it, a damaged recording is refused).
+    #[arg(long, requires = "mcap")]
+    pub partial: bool,
     /// Print the result as JSON.
     #[arg(long)]
     pub json: bool,
@@ -48,6 +59,9 @@ struct Difference {
 }
 
 pub fn run(_common: &CommonArgs, args: &ReplayArgs) -> Result<()> {
+    if let Some(out) = &args.mcap {
+        return export_mcap(args, out);
+    }
     let bytes = std::fs::read(&args.file).with_context(|| format!("cannot read {}", args.file.display()))?;
     let rec = recording::decode(&bytes).with_context(|| args.file.display().to_string())?;
     if let Some(d) = &rec.damage {
@@ -74,6 +88,7 @@ pub fn run(_common: &CommonArgs, args: &ReplayArgs) -> Result<()> {
     }
     let mut inputs: BTreeMap<u64, Vec<Command>> = BTreeMap::new();
     let mut samples: BTreeMap<u64, [f64; CHANNELS]> = BTreeMap::new();
+    let mut alarms: BTreeMap<u64, (u8, u8)> = BTreeMap::new();
     let mut dropped = 0;
     let mut end = None;
     for r in &rec.records {
@@ -84,6 +99,9 @@ pub fn run(_common: &CommonArgs, args: &ReplayArgs) -> Result<()> {
             }
             Record::Dropped { records, .. } => dropped += records,
             Record::End { last_tick, state_checksum } => end = Some((*last_tick, *state_checksum)),
+            Record::Alarm { tick, alarm, fault_code, .. } => {
+                alarms.insert(*tick, (*alarm, *fault_code));
+            }
         }
     }
     if args.verify && !h.with_samples {
@@ -130,6 +148,9 @@ pub fn run(_common: &CommonArgs, args: &ReplayArgs) -> Result<()> {
         }
     }
     if let Some(w) = writer {
+        if !alarms.is_empty() {
+            super::replay_alarms::write(&w.dir, &w.name, &alarms, h.start_tick..=last, args.every)?;
+        }
         w.finish(&h.params)?;
     }
     // A clean recording ends with the node's state checksum: the replay must land on it too.
@@ -149,10 +170,14 @@ pub fn run(_common: &CommonArgs, args: &ReplayArgs) -> Result<()> {
             "{}",
             serde_json::json!({"ticks": ticks, "samples_compared": verified, "identical": first_difference.is_none(),
                 "first_difference": diff, "damage": rec.damage.as_ref().map(|d| d.to_string()),
-                "end_checksum_matches": checksum_matches})
+                "end_checksum_matches": checksum_matches, "alarms": alarms.len()})
         );
     } else {
         println!("replayed {ticks} ticks; {verified} recorded samples compared");
+        if !alarms.is_empty() {
+            let raised = alarms.values().filter(|(a, _)| *a != 0).count();
+            println!("{} detector verdicts recorded ({raised} alarms)", alarms.len());
+        }
     }
     if let (true, Some(d)) = (args.verify, first_difference) {
         return Err(Mismatch(format!(
@@ -236,4 +261,29 @@ impl DatasetWriter {
             .with_context(|| format!("cannot write {}", mpath.display()))?;
         Ok(())
     }
+}
+
+/// `--mcap`: the export, and one line (or JSON) saying what it wrote.
+fn export_mcap(args: &ReplayArgs, out: &std::path::Path) -> Result<()> {
+    let started = std::time::Instant::now();
+    let s = crate::mcap_export::from_recording::export(&args.file, out, args.partial)?;
+    let secs = started.elapsed().as_secs_f64();
+    let c = &s.counts;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::json!({"mcap": s.path, "ticks": s.ticks, "samples": c.samples, "truth": c.truth,
+                "status": c.status, "events": c.events, "alarms": c.alarms, "bytes": s.bytes, "wall_s": secs})
+        );
+    } else {
+        println!(
+            "exported {} ticks, {} events, {} alarms → {} ({} bytes) in {secs:.2} s",
+            s.ticks,
+            c.events,
+            c.alarms,
+            s.path.display(),
+            s.bytes
+        );
+    }
+    Ok(())
 }

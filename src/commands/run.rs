@@ -12,7 +12,7 @@ use crate::common::CommonArgs;
 use anyhow::{Context, Result, bail};
 use bus::health::Stats;
 use bus::node::{self, NodeOptions, NodeReport, Ready, StopReason, TimeMode};
-use bus::recorder::RecordOptions;
+use bus::recorder::{RecordOptions, TapSlot};
 use bus::rt::{Grant, RtRequest};
 use clap::{Args, ValueEnum};
 use sim_core::command::{Command, ControlMode};
@@ -79,6 +79,10 @@ pub struct RunArgs {
     /// With `--record`: record the published samples too (what `replay --verify` checks).
     #[arg(long, requires = "record")]
     pub record_samples: bool,
+    /// Write the session live as MCAP into FILE (samples, truth, status, events, alarms), from
+    /// the node's writer thread; with `--record`, the recording gets the samples too.
+    #[arg(long, value_name = "FILE")]
+    pub record_mcap: Option<PathBuf>,
     /// Continue from a snapshot (`scraper-hmi snapshot save FILE`): its state, params, seed
     /// and tick.
     #[arg(long, value_name = "FILE")]
@@ -173,16 +177,18 @@ fn options(args: &RunArgs, tick_ns: u64, snapshot: Option<(Snapshot, Vec<u8>)>) 
         let s: Scenario = s.parse().map_err(anyhow::Error::msg).context("--scenario")?;
         o.timeline = s.timeline(tick_ns);
     }
+    let mut fault_specs = Vec::new();
     for f in &args.faults {
         for spec in fault::parse_fault_arg(f).map_err(anyhow::Error::msg).context("--fault")? {
             spec.validate().map_err(anyhow::Error::msg).context("--fault")?;
             o.timeline.push(TimedCommand { tick: start_tick, command: Command::InjectFault(spec) });
+            fault_specs.push(spec);
         }
     }
     o.lockstep_timeout_ns = grammar::parse_duration_ns(&args.lockstep_timeout)
         .map_err(anyhow::Error::msg)
         .context("--lockstep-timeout")?;
-    o.record = args.record.as_ref().map(|p| RecordOptions::new(p, args.record_samples));
+    o.record = record_options(args, fault_specs);
     o.from_snapshot = snapshot.map(|(_, bytes)| bytes);
     o.rt = match args.rt {
         RtArg::Off => RtRequest::NONE,
@@ -201,6 +207,19 @@ fn options(args: &RunArgs, tick_ns: u64, snapshot: Option<(Snapshot, Vec<u8>)>) 
     Ok(o)
 }
 
+/// `--record` and `--record-mcap`: one stream of records, to the file, the MCAP tap or both (the
+/// tap needs the samples, to check that its copy of the run stays on the node's).
+fn record_options(args: &RunArgs, faults: Vec<fault::FaultSpec>) -> Option<RecordOptions> {
+    let path = args.record.as_ref().or(args.record_mcap.as_ref())?;
+    let mut r = RecordOptions::new(path, args.record_samples || args.record_mcap.is_some());
+    r.file = args.record.is_some();
+    r.tap = args.record_mcap.as_ref().map(|p| {
+        let scenario = args.scenario.clone().unwrap_or_else(|| "none".into());
+        TapSlot::new(Box::new(crate::mcap_export::live::LiveMcap::new(p, scenario, faults)))
+    });
+    Some(r)
+}
+
 /// One line on stderr when the loop starts; one clear warning when a real-time request was refused.
 fn announce(opts: &NodeOptions, ready: &Ready) {
     let time = match opts.time {
@@ -211,12 +230,15 @@ fn announce(opts: &NodeOptions, ready: &Ready) {
         TimeMode::Paused { .. } => "paused".to_owned(),
     };
     let mut extra = String::new();
-    if let Some(r) = &opts.record {
+    if let Some(r) = opts.record.as_ref().filter(|r| r.file) {
         extra.push_str(&format!(
             ", recording {}{}",
             r.path.display(),
             if r.samples { " with samples" } else { "" }
         ));
+    }
+    if opts.record.as_ref().is_some_and(|r| r.tap.is_some()) {
+        extra.push_str(", MCAP live");
     }
     if opts.from_snapshot.is_some() {
         extra.push_str(", from a snapshot");
@@ -306,7 +328,16 @@ fn print_report(r: &NodeReport) {
     if c.snapshots > 0 {
         println!("  snapshots written {}", c.snapshots);
     }
-    if let Some(rec) = &r.recording {
+    if let Some(tap) = r.recording.as_ref().and_then(|rec| rec.tap.as_ref()) {
+        match tap {
+            Ok(line) => println!("  mcap {line}"),
+            Err(why) => {
+                println!("  mcap {why}");
+                eprintln!("warning: the MCAP export stopped early: {why}");
+            }
+        }
+    }
+    if let Some(rec) = r.recording.as_ref().filter(|rec| rec.bytes > 0) {
         println!(
             "  recording {}: {} records in {} frames, {} bytes, {}{}{}",
             rec.path.display(),
@@ -358,6 +389,10 @@ fn report_json(r: &NodeReport) -> serde_json::Value {
             "path": rec.path, "records": rec.records, "frames": rec.frames, "bytes": rec.bytes,
             "dropped": rec.dropped, "complete": rec.complete, "error": rec.error,
         })),
+        "mcap": r.recording.as_ref().and_then(|rec| rec.tap.as_ref()).map(|t| match t {
+            Ok(line) => serde_json::json!({"ok": true, "summary": line}),
+            Err(why) => serde_json::json!({"ok": false, "summary": why}),
+        }),
         "lateness": stats_json(&r.health.lateness),
         "compute": stats_json(&r.health.compute),
         "cycle": stats_json(&r.health.cycle),
@@ -369,6 +404,7 @@ fn report_json(r: &NodeReport) -> serde_json::Value {
         "publish_failures": r.counters.publish_failures,
         "events": r.counters.events,
         "hmi_requests": r.counters.hmi_requests,
+        "hmi_routed_requests": r.counters.hmi_routed_requests,
         "dead_nodes_cleaned": r.dead_nodes_cleaned,
         "rt": {
             "fifo": grant_json(r.rt.fifo),

@@ -1,8 +1,11 @@
 //! Shared by the gateway tests: `scraper-sim gateway modbus` on a free loopback port, the map
 //! by name from `--print-map --json`, the example PLC program as a controller process, and a
-//! raw Modbus TCP client that can also send what no library would.
+//! raw Modbus TCP client that can also send what no library would; [`opcua`] for the OPC UA
+//! gateway.
 
 #![allow(dead_code)]
+
+pub mod opcua;
 
 use crate::controller_support::{CtlProc, repo, venv_python};
 use crate::node_support::{ChildProc, PATIENCE, bin};
@@ -22,7 +25,13 @@ impl GatewayProc {
     /// `scraper-sim gateway modbus --instance <instance> --listen 127.0.0.1:0 <extra>`, once it
     /// prints its bound address.
     pub fn start(instance: &str, extra: &[&str]) -> Self {
+        Self::start_with_env(instance, extra, &[])
+    }
+
+    /// [`GatewayProc::start`] with extra environment variables (e.g. `SCRAPER_HMI_TRANSPORT`).
+    pub fn start_with_env(instance: &str, extra: &[&str], env: &[(&str, &str)]) -> Self {
         let mut cmd = bin();
+        cmd.envs(env.iter().copied());
         cmd.args(["gateway", "modbus", "--instance", instance, "--listen", "127.0.0.1:0"]).args(extra);
         let mut process = ChildProc::spawn(&mut cmd, &format!("scraper-gw-{instance}-{}", extra.len()));
         let t0 = Instant::now();

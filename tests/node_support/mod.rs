@@ -209,6 +209,16 @@ impl NodeProc {
         self.process.kill();
     }
 
+    /// SIGSTOP to this child only: a frozen node (a SIGKILL on drop still ends it).
+    pub fn freeze(&self) {
+        self.process.signal("-STOP");
+    }
+
+    /// SIGCONT to this child only.
+    pub fn thaw(&self) {
+        self.process.signal("-CONT");
+    }
+
     pub fn stderr(&self) -> String {
         self.process.stderr()
     }

@@ -5,7 +5,8 @@
 //! scraper-ctl --instance rig            # then: scraper-hmi --instance rig start
 //! ```
 //!
-//! It answers every sample k with the command for tick k + 1: a start sequencer (auxiliary drive
+//! It answers every sample k with the command for tick k + 1 (k + lead across hosts, where the
+//! round trip takes longer than a tick: learnt from the node's rejections): a start sequencer (auxiliary drive
 //! first, the main drives once its current has fallen below 2·I_n and 0.5 s have passed), stop,
 //! and a load supervisor (asks the operator to cut the load after 2 s above I_pn, opens everything
 //! before the thermal relay would trip). See `bus::controller` for each part; this file is only
@@ -132,12 +133,13 @@ fn run(cli: &Cli) -> Result<ExitCode> {
     let exit = if gone { "node_gone" } else { "signal" };
     if json {
         println!(
-            "{{\"exit\":\"{exit}\",\"samples\":{},\"commands\":{},\"keepalives\":{},\"last_tick\":{},\"node_rejected\":{}}}",
+            "{{\"exit\":\"{exit}\",\"samples\":{},\"commands\":{},\"keepalives\":{},\"last_tick\":{},\"node_rejected\":{},\"lead_ticks\":{}}}",
             c.samples,
             c.commands,
             c.keepalives,
             c.last_tick.map_or("null".to_owned(), |t| t.to_string()),
-            c.node_rejected
+            c.node_rejected,
+            c.lead_ticks
         );
     } else {
         println!(
@@ -214,6 +216,15 @@ fn print_note(json: bool, n: &Note) {
                     "connected at tick {tick}: {control} control, {}{}",
                     time_mode_name(time_mode),
                     if control_mode == CONTROL_REMOTE { "" } else { " (waiting for remote control)" }
+                );
+            }
+        }
+        Note::Lead { tick, lead_ticks } => {
+            if json {
+                println!("{{\"tick\":{tick},\"lead_ticks\":{lead_ticks}}}");
+            } else {
+                println!(
+                    "tick {tick}: commands reached the node too late; answering sample k for tick k + {lead_ticks}"
                 );
             }
         }

@@ -3,7 +3,7 @@
 
 use super::{Bus, Subscription};
 use crate::error::BusError;
-use crate::services::{self, Leaf, capacity};
+use crate::services::Leaf;
 use crate::wire::GatewayStatus;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::*;
@@ -13,21 +13,8 @@ impl Bus {
     /// The publisher of a gateway's counters on `scraper/<instance>/gateway` (history 1),
     /// creating the service when it does not exist yet. One gateway per instance publishes.
     pub fn gateway_publisher(&self) -> Result<GatewaySender, BusError> {
-        let leaf = Leaf::Gateway;
-        let name = services::service_name(&self.instance, leaf)?;
-        let service = self
-            .node
-            .service_builder(&name)
-            .publish_subscribe::<GatewayStatus>()
-            .max_publishers(2)
-            .max_subscribers(capacity::GATEWAY_SUBSCRIBERS)
-            .subscriber_max_buffer_size(4)
-            .history_size(1)
-            .subscriber_max_borrowed_samples(capacity::BORROWED)
-            .enable_safe_overflow(true)
-            .max_nodes(capacity::NODES)
-            .open_or_create_with_attributes(&services::wire_attributes())
-            .map_err(|e| services::open_failure(&self.config, &self.instance, leaf, format!("{e:?}")))?;
+        // The settings a tunnel holds it with too (`crate::service_set`).
+        let service = crate::service_set::pubsub::<GatewayStatus>(&self.node, &self.instance, Leaf::Gateway)?;
         let publisher = service.publisher_builder().max_loaned_samples(2).create().map_err(|e| {
             BusError::iceoryx(format!("cannot publish on scraper/{}/gateway", self.instance), e)
         })?;

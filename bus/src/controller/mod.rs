@@ -24,7 +24,10 @@
 //!    controller alive only while the heartbeat *changes*), the per-drive control voltage and
 //!    contactor (0 or 1; anything else is rejected), and the operator-request code. In
 //!    `realtime` the command must arrive within the tick (1 ms) or it is rejected as past and
-//!    counted in `Status::rejected_commands`. Only samples that arrived after a `tick`
+//!    counted in `Status::rejected_commands`. Across hosts the round trip takes longer than a
+//!    tick: the controller then learns a lead from the node's rejection events
+//!    ([`lead::Lead`]) and answers sample k with the command for k + lead, which the node
+//!    holds until its tick. Only samples that arrived after a `tick`
 //!    notification are answered there: the one sample kept as history for a late subscriber
 //!    is older than a tick, and its command would be rejected as past.
 //! 5. **Lockstep** (`Status::time_mode == TIME_LOCKSTEP`): the node steps tick k only once the
@@ -71,11 +74,13 @@
 //! # Ok::<(), bus::BusError>(())
 //! ```
 
+pub mod lead;
 pub mod logic;
 
 use crate::client::{Bus, ControlSender, Subscription, TickListener};
 use crate::error::BusError;
 use crate::wire::*;
+use lead::Lead;
 use logic::{Action, Logic, Operator, Settings};
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
@@ -109,6 +114,9 @@ pub enum Note {
     /// The logic acted on the sample of `tick` (sim time `sim_time_ns`); its command is for
     /// `tick + 1`.
     Action { tick: u64, sim_time_ns: u64, action: Action },
+    /// In realtime, commands arrived at the node after their tick (seen in the events up to
+    /// sample `tick`): sample k is answered with the command for k + `lead_ticks` from now on.
+    Lead { tick: u64, lead_ticks: u64 },
 }
 
 /// Why [`Controller::poll`] says to stop.
@@ -130,6 +138,8 @@ pub struct Counters {
     pub last_tick: Option<u64>,
     /// What the node's latest status counted as rejected (from every controller).
     pub node_rejected: u64,
+    /// The realtime lead: sample k is answered with the command for k + `lead_ticks`.
+    pub lead_ticks: u64,
 }
 
 /// A connected controller.
@@ -143,6 +153,7 @@ pub struct Controller {
     opts: Options,
     logic: Logic,
     heartbeat: u64,
+    lead: Lead,
     // Received, not yet handed to the logic (in publication order).
     sample_q: VecDeque<Sample>,
     status_q: VecDeque<Status>,
@@ -180,6 +191,7 @@ impl Controller {
             opts,
             logic: Logic::new(opts.settings),
             heartbeat: 0,
+            lead: Lead::default(),
             sample_q: VecDeque::with_capacity(SAMPLE_BUFFER),
             status_q: VecDeque::with_capacity(STATUS_BUFFER),
             event_q: VecDeque::with_capacity(EVENT_BUFFER),
@@ -201,7 +213,7 @@ impl Controller {
     }
 
     pub fn counters(&self) -> Counters {
-        self.counters
+        Counters { lead_ticks: self.lead.ticks(), ..self.counters }
     }
 
     /// Waits up to the watchdog margin for the next tick, hands every complete tick to the logic
@@ -257,7 +269,7 @@ impl Controller {
             }
         } else if let Some(k) = answered {
             if self.logic.remote() && self.notified {
-                self.send_for(k + 1)?;
+                self.send_for(k + self.lead.ticks())?;
             }
         } else if self.logic.remote()
             && self.time_mode == TIME_REALTIME
@@ -282,6 +294,11 @@ impl Controller {
                 break;
             }
             self.event_q.pop_front();
+            if self.time_mode == TIME_REALTIME
+                && let Some(lead_ticks) = self.lead.on_event(&e, self.heartbeat)
+            {
+                on(Note::Lead { tick: s.tick, lead_ticks });
+            }
             // The operator's start and stop, accepted by the node (in remote control they are
             // requests for this controller).
             if e.source == SOURCE_HMI && e.accepted == 1 {

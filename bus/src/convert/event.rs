@@ -34,6 +34,21 @@ pub fn frame_bits(f: &ControlFrame) -> u64 {
     bits
 }
 
+/// The event of drive `drive`'s protection trip (`seq` left 0 for the node to number): one
+/// encoder for the node's events and the MCAP export's.
+pub fn trip_event(drive: usize, t: &sim_core::switchgear::Trip) -> Event {
+    Event {
+        tick: t.tick,
+        kind: EVENT_TRIP,
+        source: SOURCE_PLANT,
+        accepted: 1,
+        arg0: drive as u64,
+        arg1: t.kind.code().into(),
+        value: t.value,
+        ..Default::default()
+    }
+}
+
 /// The event of one latched command and its verdict (`seq` left 0 for the node to number).
 pub fn command_event(c: &Command, verdict: &Verdict, tick: u64, source: u8, heartbeat: u64) -> Event {
     let (accepted, reason) = match verdict {

@@ -1,10 +1,10 @@
 //! Operator requests: the [`HmiRequest`] builders the clients use and their decoder
 //! [`hmi_action`], which the node runs on every request it receives (after [`check_expiry`]).
 
-use super::{WireError, fault_code, fault_kind, finite, in_range, ns_in_range};
+use super::{WireError, fault_code, fault_kind, fault_target, finite, in_range, ns_in_range};
 use crate::wire::*;
 use sim_core::command::{Command, ControlMode};
-use sim_core::fault::{ALL_DRIVES, FaultKind, FaultSpec};
+use sim_core::fault::{ALL_DRIVES, FaultKind, FaultSpec, Target, TargetKind};
 use sim_core::params::StartOrder;
 use sim_core::profile::Activation;
 use sim_core::scenario::SCENARIOS;
@@ -150,9 +150,23 @@ fn fault_spec(r: &HmiRequest, now_ns: u64) -> Result<FaultSpec, WireError> {
     };
     let onset_ns = if r.flags & HMI_FLAG_ABSOLUTE_ONSET != 0 { onset } else { now_ns.saturating_add(onset) };
     let end_ns = if duration == 0 { u64::MAX } else { onset_ns.saturating_add(duration) };
-    let spec =
-        FaultSpec { kind, activation: Activation { onset_ns, end_ns, ramp_ns }, magnitude, drive_mask };
-    Ok(spec)
+    let target = fault_target::decode(
+        (r.flags >> HMI_CHANNEL_SHIFT) & 0xf,
+        (r.flags >> HMI_TENDON_SHIFT) & 0x3,
+        r.f64_args[1],
+    )?;
+    let wanted = info.target;
+    let fits = matches!(
+        (wanted, target),
+        (TargetKind::Channel, Target::Channel(_))
+            | (TargetKind::ChainPosition, Target::Chain { .. })
+            | (TargetKind::None | TargetKind::Drives, Target::None)
+    );
+    if !fits {
+        return Err(WireError::FaultTarget { id: info.id, expected: wanted.syntax() });
+    }
+    let activation = Activation { onset_ns, end_ns, ramp_ns };
+    Ok(FaultSpec { kind, activation, magnitude, drive_mask, target })
 }
 
 /// Request builders for clients.
@@ -200,6 +214,21 @@ impl HmiRequest {
             None => r.flags |= HMI_FLAG_DEFAULT_MAGNITUDE,
         }
         r
+    }
+
+    /// The same injection aimed at a channel or chain target (the drive mask of a drive fault
+    /// is [`Self::on_drives`]).
+    pub fn at_target(mut self, target: &Target) -> Self {
+        let (channel, tendon, position_m) = fault_target::encode(target);
+        self.flags |= u32::from(channel) << HMI_CHANNEL_SHIFT | u32::from(tendon) << HMI_TENDON_SHIFT;
+        self.f64_args[1] = position_m;
+        self
+    }
+
+    /// The same injection on the drives of `mask` only.
+    pub fn on_drives(mut self, mask: u8) -> Self {
+        self.flags |= u32::from(mask) << HMI_DRIVE_MASK_SHIFT;
+        self
     }
 
     /// Clear one fault kind, or all.

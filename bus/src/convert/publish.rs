@@ -71,16 +71,19 @@ pub fn truth(o: &Outputs, faults: &FaultTable, tick_ns: u64) -> Truth {
         w0_rad_s: o.motor_speed_rad_s[0],
         w1_rad_s: o.motor_speed_rad_s[1],
         w2_rad_s: o.motor_speed_rad_s[2],
-        fault_mask: u32::from(o.fault_mask),
+        fault_mask: o.fault_mask,
         ..Default::default()
     };
     for f in faults.iter() {
         let a = f.activation;
+        let (channel, tendon, position_m) = super::fault_target::encode(&f.target);
         out.faults[f.kind.index()] = FaultLabel {
             kind: fault_code(f.kind),
             active: u8::from(a.is_active(o.t_ns)),
             drive_mask: f.drive_mask,
-            _pad: [0; 5],
+            channel,
+            tendon,
+            _pad: [0; 3],
             // The sample of tick k describes t = (k + 1)·dt.
             onset_tick: a.onset_ns.div_ceil(tick_ns).saturating_sub(1),
             onset_ns: a.onset_ns,
@@ -88,6 +91,7 @@ pub fn truth(o: &Outputs, faults: &FaultTable, tick_ns: u64) -> Truth {
             ramp_ns: a.ramp_ns,
             magnitude: f.magnitude,
             effect: f.effect(o.t_ns),
+            position_m,
         };
         out.fault_count += 1;
     }
@@ -106,7 +110,7 @@ pub fn fill_status(s: &mut Status, o: &Outputs) {
     s.estop = o.estop_latched.into();
     s.breaker_closed = o.breaker_closed.into();
     s.numerical_fault = o.numerical_fault.into();
-    s.fault_mask = o.fault_mask.into();
+    s.fault_mask = o.fault_mask;
     s.operator_command = match o.operator_command {
         OperatorCommand::None => OPERATOR_NONE,
         OperatorCommand::Start => OPERATOR_START,

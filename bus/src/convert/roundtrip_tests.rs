@@ -5,7 +5,7 @@
 use super::*;
 use proptest::prelude::*;
 use sim_core::command::{Command, ControlMode, Verdict};
-use sim_core::fault::{FAULT_KINDS, FaultSpec};
+use sim_core::fault::{FAULT_KINDS, FaultSpec, Target, TargetKind, Tendon};
 use sim_core::params::StartOrder;
 use sim_core::scenario::SCENARIOS;
 
@@ -55,6 +55,18 @@ fn command() -> impl Strategy<Value = Command> {
     ]
 }
 
+/// A target of the kind `kind` takes, chosen by `pick`.
+fn target_for(kind: FaultKind, pick: u8, position_m: f64) -> Target {
+    match kind.info().target {
+        TargetKind::Channel => Target::Channel(pick % CHANNELS as u8),
+        TargetKind::ChainPosition => {
+            let tendon = [Tendon::Upper, Tendon::Lower, Tendon::Both][usize::from(pick % 3)];
+            Target::Chain { tendon, position_m }
+        }
+        TargetKind::None | TargetKind::Drives => Target::None,
+    }
+}
+
 fn command_of(r: &HmiRequest, now_ns: u64) -> Command {
     match hmi_action(r, now_ns) {
         Ok(HmiAction::Command(c)) => c,
@@ -100,12 +112,14 @@ proptest! {
     fn a_fault_request_decodes_to_its_spec(
         kind in fault_kind_any(), unit in 0.0..=1.0f64, default in any::<bool>(),
         delay_ns in 0..=MAX_FAULT_TIME_NS, duration_ns in 0..=MAX_FAULT_TIME_NS, now_ns in 0..(1u64 << 62),
+        pick in any::<u8>(), position_m in 0.0..=1000.0f64,
     ) {
         let (lo, hi) = kind.info().magnitude_range;
         let magnitude = (!default).then_some(lo + unit * (hi - lo)).map(|m| m.clamp(lo, hi));
-        let r = HmiRequest::inject_fault(kind, magnitude, delay_ns, duration_ns);
+        let target = target_for(kind, pick, position_m);
+        let r = HmiRequest::inject_fault(kind, magnitude, delay_ns, duration_ns).at_target(&target);
         let Command::InjectFault(s) = command_of(&r, now_ns) else { panic!("not a fault") };
-        let mut want = FaultSpec::new(kind, now_ns + delay_ns);
+        let mut want = FaultSpec::new(kind, now_ns + delay_ns).at(target);
         want.magnitude = magnitude.unwrap_or(kind.info().default_magnitude);
         want.activation.end_ns = if duration_ns == 0 { u64::MAX } else { now_ns + delay_ns + duration_ns };
         prop_assert_eq!(s, want);

@@ -27,6 +27,8 @@ pub struct LoopCounters {
     pub events: u64,
     /// Operator requests received.
     pub hmi_requests: u64,
+    /// Of those, the ones that came over publish-subscribe (`hmi_request`).
+    pub hmi_routed_requests: u64,
     /// Lockstep waits that timed out.
     pub lockstep_timeouts: u64,
     /// Snapshots written on operators' requests.

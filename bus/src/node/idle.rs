@@ -16,7 +16,7 @@ use crate::wire::*;
 use sim_core::command::ControlMode;
 use std::sync::atomic::Ordering;
 
-impl<C: Clock> Loop<'_, C> {
+impl<'a, C: Clock> Loop<'a, C> {
     /// One look at the HMI and the controller while paused, then a nap.
     pub(super) fn idle(&mut self) {
         let now = self.clock.now_ns();
@@ -67,7 +67,7 @@ impl<C: Clock> Loop<'_, C> {
     }
 
     /// The node's own requests. `next`: the first tick a change of time mode governs.
-    pub(super) fn node_request(&mut self, req: HmiActive, action: HmiAction, next: u64) {
+    pub(super) fn node_request(&mut self, req: HmiActive<'a>, action: HmiAction, next: u64) {
         let id = req.payload().request_id;
         let k = self.sim.tick();
         match action {
@@ -110,7 +110,7 @@ impl<C: Clock> Loop<'_, C> {
 
     /// A new time mode, governing from tick `next`: the controller gets a fresh watchdog
     /// period; the reply, an `EVENT_TIME_MODE`, and while idle a `Status` at once.
-    fn time_mode_changed(&mut self, req: HmiActive, next: u64) {
+    fn time_mode_changed(&mut self, req: HmiActive<'a>, next: u64) {
         self.control.watchdog.grace(self.clock.now_ns());
         let _ = req.send_copy(convert::reply(req.payload().request_id, next, Ok(())));
         let e = Event {

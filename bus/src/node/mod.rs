@@ -77,6 +77,7 @@
 //! from one: the timeline's ticks are absolute, those before T are skipped (they are in the
 //! snapshot).
 
+mod alarm_intake;
 mod batch;
 mod clock;
 mod controller_intake;
@@ -90,6 +91,7 @@ mod pipeline;
 mod ports;
 mod publish;
 mod recording;
+mod requests;
 mod snapshot;
 mod timeline;
 mod watchdog;
@@ -234,6 +236,10 @@ pub fn run(
     };
     on_ready(&ready);
 
+    let mut alarms = match opts.record {
+        Some(_) => Some(alarm_intake::AlarmIntake::create(&node, &opts.instance)?),
+        None => None,
+    };
     ports.wait_for_subscribers(opts.wait_subscribers, &stop);
     let env = pipeline::Env {
         ports: &ports,
@@ -243,6 +249,7 @@ pub fn run(
         timeline: &timeline,
         grant: &grant,
         recorder: &mut record_tx,
+        alarms: alarms.as_mut(),
         snapshots: &snapshot_tx,
     };
     let mut lp = pipeline::Loop::new(&mut sim, env, clock::Monotonic);
@@ -256,6 +263,11 @@ pub fn run(
     let counters = lp.finish();
     let last_tick = sim.tick().max(start_tick + 1) - 1;
     let checksum = sim.state().checksum();
+    if let Some(a) = alarms.as_mut() {
+        a.settle(last_tick, |r| {
+            record_tx.send(last_tick, r);
+        });
+    }
     record_tx.finish(last_tick, checksum);
     drop(snapshot_tx);
     let recording = writer.finish();

@@ -3,16 +3,16 @@
 //! verdict once it is stepped; while the loop is idle (paused, or waiting in lockstep) it is
 //! held and latched at the next tick that is stepped, ahead of the new ones. The node's own
 //! requests (time mode, step, snapshot, ping, play scenario) go back to the loop, which answers
-//! them at once.
+//! them at once. Requests come from `hmi` (request-response) and `hmi_request` (publish-
+//! subscribe, the form that crosses hosts) alike ([`super::requests`]).
 
 use super::batch::Batch;
 use super::counters::LoopCounters;
 use super::pacer::CONFLICT;
-use super::ports::{HmiActive, reply_refused};
+use super::ports::NodePorts;
+use super::requests::{self, HmiActive, reply_refused};
 use crate::convert::{self, HmiAction};
 use crate::wire::*;
-use iceoryx2::port::server::Server;
-use iceoryx2::prelude::ipc;
 use sim_core::command::{Command, ControlMode, Verdict};
 use sim_core::outputs::MAX_COMMANDS_PER_TICK;
 
@@ -28,21 +28,21 @@ pub enum When {
     Idle,
 }
 
-/// Requests waiting for their reply.
-pub struct OperatorIntake {
+/// Requests waiting for their reply; `'p`: the node's ports.
+pub struct OperatorIntake<'p> {
     /// Latched this tick: the request and its command's index in the batch.
-    replies: Vec<(HmiActive, usize)>,
+    replies: Vec<(HmiActive<'p>, usize)>,
     /// Held while idle, for the next tick.
-    held: Vec<(HmiActive, Command)>,
+    held: Vec<(HmiActive<'p>, Command)>,
 }
 
-impl Default for OperatorIntake {
+impl Default for OperatorIntake<'_> {
     fn default() -> Self {
         Self { replies: Vec::with_capacity(MAX_COMMANDS_PER_TICK), held: Vec::with_capacity(HELD_CAPACITY) }
     }
 }
 
-impl OperatorIntake {
+impl<'p> OperatorIntake<'p> {
     /// At the start of tick `k`: latches the commands held while idle (answered after the step),
     /// but those whose client has given up by calendar time `unix_ns` are refused instead.
     pub fn latch_held(&mut self, k: u64, unix_ns: impl Fn() -> u64, batch: &mut Batch) {
@@ -69,7 +69,7 @@ impl OperatorIntake {
     #[allow(clippy::too_many_arguments)]
     pub fn next(
         &mut self,
-        hmi: &Server<ipc::Service, HmiRequest, (), HmiReply, ()>,
+        ports: &'p NodePorts,
         when: When,
         k: u64,
         sim_now_ns: u64,
@@ -77,16 +77,14 @@ impl OperatorIntake {
         afap: bool,
         batch: &mut Batch,
         counters: &mut LoopCounters,
-    ) -> Option<(HmiActive, HmiAction)> {
+    ) -> Option<(HmiActive<'p>, HmiAction)> {
         loop {
             if when == When::Tick && batch.is_full() {
                 return None;
             }
-            let req = match hmi.receive() {
-                Ok(Some(r)) => r,
-                Ok(None) | Err(_) => return None,
-            };
+            let req = requests::take(ports)?;
             counters.hmi_requests += 1;
+            counters.hmi_routed_requests += u64::from(matches!(req, HmiActive::Routed { .. }));
             match convert::received_action(req.payload(), sim_now_ns, unix_ns()) {
                 Ok(HmiAction::Command(c))
                     if afap && matches!(c, Command::SetControlMode(ControlMode::Remote)) =>
@@ -100,7 +98,7 @@ impl OperatorIntake {
         }
     }
 
-    fn command(&mut self, req: HmiActive, c: Command, when: When, k: u64, batch: &mut Batch) {
+    fn command(&mut self, req: HmiActive<'p>, c: Command, when: When, k: u64, batch: &mut Batch) {
         match when {
             When::Tick => {
                 if let Some(i) = batch.push(c, SOURCE_HMI, 0) {

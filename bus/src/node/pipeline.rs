@@ -40,6 +40,8 @@ pub struct Env<'a> {
     pub timeline: &'a [TimedCommand],
     pub grant: &'a RtGrant,
     pub recorder: &'a mut RecordSender,
+    /// The alarms subscription, when recording (see [`super::alarm_intake`]).
+    pub alarms: Option<&'a mut super::alarm_intake::AlarmIntake>,
     pub snapshots: &'a SnapshotSender,
 }
 
@@ -68,7 +70,7 @@ pub struct Loop<'a, C: Clock> {
     timeline: Timeline<'a>,
     control: ControllerIntake,
     lockstep: LockstepWait,
-    operator: OperatorIntake,
+    operator: OperatorIntake<'a>,
     publish: Publish,
     recording: Recording<'a>,
     snapshots: Snapshots<'a>,
@@ -99,7 +101,7 @@ impl<'a, C: Clock> Loop<'a, C> {
             ),
             lockstep: LockstepWait::new(o.lockstep_timeout_ns),
             operator: OperatorIntake::default(),
-            recording: Recording::new(env.recorder),
+            recording: Recording::new(env.recorder, env.alarms),
             snapshots: Snapshots::new(env.snapshots),
         }
     }
@@ -204,7 +206,7 @@ impl<'a, C: Clock> Loop<'a, C> {
         // The first tick a change of time mode governs.
         let next = if when == When::Tick { k + 1 } else { k };
         while let Some((req, action)) = self.operator.next(
-            &self.ports.hmi,
+            self.ports,
             when,
             k,
             self.sim.now_ns(),

@@ -15,7 +15,7 @@ use sim_core::command::{Command, Verdict};
 use sim_core::switchgear::Trip;
 
 /// While idle (paused, or waiting in lockstep), `Status` is republished this often.
-const IDLE_STATUS_EVERY_NS: u64 = 100_000_000;
+const IDLE_STATUS_EVERY_NS: u64 = IDLE_STATUS_PERIOD_NS;
 
 /// What `Status` says of the loop besides the plant and the counters.
 pub struct LoopView<'x> {
@@ -98,16 +98,7 @@ impl Publish {
             if let (None, Some(t)) = (self.prev_trips[d], *trip) {
                 // A trip clears the model's frame of that drive: publish the next frame again.
                 self.last_control = None;
-                let e = Event {
-                    tick: t.tick,
-                    kind: EVENT_TRIP,
-                    source: SOURCE_PLANT,
-                    accepted: 1,
-                    arg0: d as u64,
-                    arg1: t.kind.code().into(),
-                    value: t.value,
-                    ..Default::default()
-                };
+                let e = convert::trip_event(d, &t);
                 emit(events, counters, e);
                 health.note(Note::Trip { tick: t.tick, drive: d as u8, kind: t.kind.name(), value: t.value });
             }

@@ -1,7 +1,9 @@
 //! Recording stage: hands the tick's latched inputs (in apply order) and, with samples, its
 //! sample to the recording's writer thread; a writer that fell behind is reported with an
-//! `EVENT_RECORDING_DROPPED` and a note.
+//! `EVENT_RECORDING_DROPPED` and a note. When recording, it also drains what a detector
+//! published on `alarms` into the same channel (`Record::Alarm`, after the tick's sample).
 
+use super::alarm_intake::{ALARMS_PER_TICK, AlarmIntake};
 use super::batch::Batch;
 use super::counters::LoopCounters;
 use super::events::{EventSink, emit};
@@ -13,11 +15,12 @@ use sim_core::recording::Record;
 /// The loop's end of the recording.
 pub struct Recording<'a> {
     tx: &'a mut RecordSender,
+    alarms: Option<&'a mut AlarmIntake>,
 }
 
 impl<'a> Recording<'a> {
-    pub fn new(tx: &'a mut RecordSender) -> Self {
-        Self { tx }
+    pub fn new(tx: &'a mut RecordSender, alarms: Option<&'a mut AlarmIntake>) -> Self {
+        Self { tx, alarms }
     }
 
     /// Records the writer never saw.
@@ -47,6 +50,13 @@ impl<'a> Recording<'a> {
             && let Some(n) = self.tx.send(k, Record::Sample { tick: k, measured: sample.channels() })
         {
             self.report_dropped(k, n, events, counters, health);
+        }
+        if let Some(alarms) = self.alarms.as_deref_mut() {
+            let mut reported = None;
+            alarms.drain(ALARMS_PER_TICK, |r| reported = self.tx.send(k, r).or(reported));
+            if let Some(n) = reported {
+                self.report_dropped(k, n, events, counters, health);
+            }
         }
     }
 

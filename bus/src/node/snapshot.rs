@@ -17,18 +17,18 @@ use std::time::Duration;
 const FINISH_WAIT: Duration = Duration::from_secs(30);
 
 /// An operator's snapshot request on its way.
-enum State {
+enum State<'a> {
     Idle,
     /// To be taken at the end of the tick in progress.
-    Requested(HmiActive),
+    Requested(HmiActive<'a>),
     /// Handed to the writer; the reply waits for the outcome.
-    Writing(HmiActive),
+    Writing(HmiActive<'a>),
 }
 
 /// At most one snapshot at a time.
 pub struct Snapshots<'a> {
     writer: &'a SnapshotSender,
-    state: State,
+    state: State<'a>,
 }
 
 impl<'a> Snapshots<'a> {
@@ -38,7 +38,7 @@ impl<'a> Snapshots<'a> {
 
     /// An operator asks for one (taken by the next [`Snapshots::take`]); refused while one is
     /// still on its way (answered at tick `k`). Whether it was taken on.
-    pub fn request(&mut self, req: HmiActive, k: u64) -> bool {
+    pub fn request(&mut self, req: HmiActive<'a>, k: u64) -> bool {
         if matches!(self.state, State::Idle) {
             self.state = State::Requested(req);
             true

@@ -31,7 +31,10 @@ pub const HMI_SET_LOAD: u32 = 5;
 /// flag [`HMI_FLAG_DEFAULT_MAGNITUDE`]), `u64_args[1]` onset delay after the tick of effect (ns;
 /// absolute sim time with flag [`HMI_FLAG_ABSOLUTE_ONSET`]),
 /// `u64_args[2]` duration (ns, 0 = until cleared), `u64_args[3]` ramp (ns, 0 = abrupt),
-/// flags bits 8–10 ([`HMI_DRIVE_MASK_SHIFT`]) drive mask of a phase fault (0 = every drive).
+/// flags bits 8–10 ([`HMI_DRIVE_MASK_SHIFT`]) drive mask of a drive fault (0 = every drive),
+/// bits 16–19 ([`HMI_CHANNEL_SHIFT`]) channel of a transducer fault (index + 1), bits 20–21
+/// ([`HMI_TENDON_SHIFT`]) tendon of a chain fault ([`TENDON_UPPER`] …) with `f64_args[1]` its
+/// position (m from the tail sprocket).
 pub const HMI_INJECT_FAULT: u32 = 6;
 /// Clear a fault: `u64_args[0]` kind code, 0 = all.
 pub const HMI_CLEAR_FAULT: u32 = 7;
@@ -65,6 +68,15 @@ pub const HMI_FLAG_DEFAULT_MAGNITUDE: u32 = 1;
 pub const HMI_FLAG_ABSOLUTE_ONSET: u32 = 2;
 /// [`HMI_INJECT_FAULT`]: the drive mask sits in `flags` from this bit on (bit 8 + d = drive d).
 pub const HMI_DRIVE_MASK_SHIFT: u32 = 8;
+/// [`HMI_INJECT_FAULT`]: the channel code (0 none, channel index + 1) from this bit on, 4 bits.
+pub const HMI_CHANNEL_SHIFT: u32 = 16;
+/// [`HMI_INJECT_FAULT`]: the tendon code (0 none, 1 upper, 2 lower, 3 both) from this bit on, 2 bits.
+pub const HMI_TENDON_SHIFT: u32 = 20;
+
+// Tendon codes of a chain fault's target (`FaultLabel::tendon`, [`HMI_TENDON_SHIFT`]).
+pub const TENDON_UPPER: u8 = 1;
+pub const TENDON_LOWER: u8 = 2;
+pub const TENDON_BOTH: u8 = 3;
 
 // Reason codes of the bus (the model's refusals use `Refusal::code`, 1–11).
 /// A value out of range, non-finite or unknown.

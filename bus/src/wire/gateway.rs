@@ -5,6 +5,8 @@ use iceoryx2::prelude::ZeroCopySend;
 
 /// Protocol of a [`GatewayStatus`]: Modbus TCP.
 pub const GATEWAY_MODBUS: u8 = 1;
+/// Protocol of a [`GatewayStatus`]: OPC UA (opc.tcp).
+pub const GATEWAY_OPCUA: u8 = 2;
 
 /// What a gateway has seen since it started. Counters only grow.
 #[repr(C)]

@@ -46,7 +46,10 @@ macro_rules! layout {
             end = f.offset + f.size;
         }
         assert_eq!(end, l.size, "implicit padding at the end of {}", l.name);
-        assert!(l.type_name.starts_with("scraper.") && l.type_name.ends_with(".v2"), "{}", l.type_name);
+        // `.v2` for the types of wire version 2, `.v3` for those version 3 changed; a service
+        // added later starts at `.v1`.
+        let versioned = l.type_name.rsplit_once(".v").is_some_and(|(_, n)| n.parse::<u32>().is_ok_and(|n| n >= 1));
+        assert!(l.type_name.starts_with("scraper.") && versioned, "{}", l.type_name);
         l
     }};
 }
@@ -60,22 +63,22 @@ fn sample() -> TypeLayout {
 }
 
 fn fault_label() -> TypeLayout {
-    layout!(FaultLabel, 56, 8, {
-        kind: "u8" @ 0, active: "u8" @ 1, drive_mask: "u8" @ 2, _pad: "u8[5]" @ 3,
-        onset_tick: "u64" @ 8, onset_ns: "u64" @ 16, end_ns: "u64" @ 24, ramp_ns: "u64" @ 32,
-        magnitude: "f64" @ 40, effect: "f64" @ 48,
+    layout!(FaultLabel, 64, 8, {
+        kind: "u8" @ 0, active: "u8" @ 1, drive_mask: "u8" @ 2, channel: "u8" @ 3, tendon: "u8" @ 4,
+        _pad: "u8[3]" @ 5, onset_tick: "u64" @ 8, onset_ns: "u64" @ 16, end_ns: "u64" @ 24,
+        ramp_ns: "u64" @ 32, magnitude: "f64" @ 40, effect: "f64" @ 48, position_m: "f64" @ 56,
     })
 }
 
 fn truth() -> TypeLayout {
-    layout!(Truth, 1040, 8, {
+    layout!(Truth, 2192, 8, {
         tick: "u64" @ 0, sim_time_ns: "u64" @ 8,
         m_gn_nm: "f64" @ 16, m_gp_nm: "f64" @ 24, v_n_m_s: "f64" @ 32,
         i0_a: "f64" @ 40, i1_a: "f64" @ 48, i2_a: "f64" @ 56,
         k_z: "f64" @ 64, f_max_n: "f64" @ 72, f_min_n: "f64" @ 80,
         me0_nm: "f64" @ 88, me1_nm: "f64" @ 96, me2_nm: "f64" @ 104,
         w0_rad_s: "f64" @ 112, w1_rad_s: "f64" @ 120, w2_rad_s: "f64" @ 128,
-        fault_mask: "u32" @ 136, fault_count: "u32" @ 140, faults: "FaultLabel[16]" @ 144,
+        fault_mask: "u32" @ 136, fault_count: "u32" @ 140, faults: "FaultLabel[32]" @ 144,
     })
 }
 
@@ -129,11 +132,26 @@ fn hmi_request() -> TypeLayout {
     })
 }
 
+fn alarm() -> TypeLayout {
+    layout!(Alarm, 32, 8, {
+        tick: "u64" @ 0, score: "f64" @ 8, wall_time_ns: "u64" @ 16, alarm: "u8" @ 24,
+        fault_code: "u8" @ 25, _pad: "u8[6]" @ 26,
+    })
+}
+
 fn hmi_reply() -> TypeLayout {
     layout!(HmiReply, 128, 8, {
         request_id: "u64" @ 0, tick: "u64" @ 8, accepted: "u8" @ 16, _pad: "u8[3]" @ 17,
         reason_code: "u32" @ 20, value: "f64" @ 24, reason: "u8[96]" @ 32,
     })
+}
+
+fn routed_hmi_request() -> TypeLayout {
+    layout!(RoutedHmiRequest, 352, 8, { client_id: "u64" @ 0, request: "HmiRequest" @ 8 })
+}
+
+fn routed_hmi_reply() -> TypeLayout {
+    layout!(RoutedHmiReply, 136, 8, { client_id: "u64" @ 0, reply: "HmiReply" @ 8 })
 }
 
 #[test]
@@ -168,6 +186,8 @@ fn control_command_layout() {
 fn hmi_layouts() {
     hmi_request();
     hmi_reply();
+    routed_hmi_request();
+    routed_hmi_reply();
 }
 
 /// The constants the Python side needs beside the layouts.
@@ -182,6 +202,7 @@ fn constants() -> Vec<(&'static str, u64)> {
         ("MAX_SNAPSHOT_PATH_LEN", MAX_SNAPSHOT_PATH_LEN as u64),
         ("MAX_FAULT_TIME_NS", MAX_FAULT_TIME_NS),
         ("MAX_STEP_TICKS", MAX_STEP_TICKS),
+        ("IDLE_STATUS_PERIOD_NS", IDLE_STATUS_PERIOD_NS),
         ("OPERATOR_NONE", OPERATOR_NONE.into()),
         ("OPERATOR_START", OPERATOR_START.into()),
         ("OPERATOR_STOP", OPERATOR_STOP.into()),
@@ -208,6 +229,11 @@ fn constants() -> Vec<(&'static str, u64)> {
         ("HMI_FLAG_DEFAULT_MAGNITUDE", HMI_FLAG_DEFAULT_MAGNITUDE.into()),
         ("HMI_FLAG_ABSOLUTE_ONSET", HMI_FLAG_ABSOLUTE_ONSET.into()),
         ("HMI_DRIVE_MASK_SHIFT", HMI_DRIVE_MASK_SHIFT.into()),
+        ("HMI_CHANNEL_SHIFT", HMI_CHANNEL_SHIFT.into()),
+        ("HMI_TENDON_SHIFT", HMI_TENDON_SHIFT.into()),
+        ("TENDON_UPPER", TENDON_UPPER.into()),
+        ("TENDON_LOWER", TENDON_LOWER.into()),
+        ("TENDON_BOTH", TENDON_BOTH.into()),
         ("REASON_INVALID", REASON_INVALID.into()),
         ("REASON_NOT_SUPPORTED", REASON_NOT_SUPPORTED.into()),
         ("REASON_PAST_TICK", REASON_PAST_TICK.into()),
@@ -289,6 +315,9 @@ fn writes_wire_layout_json() {
         control_command(),
         hmi_request(),
         hmi_reply(),
+        routed_hmi_request(),
+        routed_hmi_reply(),
+        alarm(),
     ];
     let json = layout_json(&types);
     let target = std::env::var_os("CARGO_TARGET_DIR")

@@ -7,6 +7,10 @@ pub const HMI_TEXT_LEN: usize = 256;
 /// Length of the reason text of an [`HmiReply`](super::HmiReply), bytes.
 pub const REASON_LEN: usize = 96;
 
+/// While idle (paused, or waiting in lockstep) the node republishes `Status` this often, ns;
+/// otherwise with every tick. A client on another host judges the node's presence by it.
+pub const IDLE_STATUS_PERIOD_NS: u64 = 100_000_000;
+
 /// Highest `realtime` speed factor (sim seconds per wall second).
 pub const MAX_SPEED: f64 = 1000.0;
 /// Highest load coefficient k_z an operator may ask for.

@@ -97,6 +97,8 @@ pub enum Point {
     WatchdogLeftMs,
     TripCode(usize),
     FaultMask,
+    /// Bits 16–31 of the fault mask.
+    FaultMaskHigh,
     Contactor(usize),
     ControlVoltage(usize),
     EstopLatched,

@@ -188,8 +188,13 @@ pub(super) fn build() -> Vec<Entry> {
         let d_codes = format!("trip code of drive: 0 none, {}", trip_code_list());
         b.word(7 + d as u16, &format!("trip{d}"), Type::U16, "", &d_codes, Point::TripCode(d));
     }
-    let bits = format!("faults active (bit {})", fault_list(|k| k.index()));
-    b.word(10, "fault_mask", Type::U16, "", &bits, Point::FaultMask);
+    // The catalogue outgrew 16 bits: word 10 keeps bits 0–15 where they always were, word 11
+    // carries bits 16–31.
+    let low = fault_list_where(|k| k.index(), |k| k.index() < 16);
+    b.word(10, "fault_mask", Type::U16, "", &format!("faults active (bit {low})"), Point::FaultMask);
+    let high = fault_list_where(|k| k.index() - 16, |k| k.index() >= 16);
+    let high = format!("faults active, mask bits 16–31 (bit {high})");
+    b.word(11, "fault_mask_high", Type::U16, "", &high, Point::FaultMaskHigh);
     for (i, c) in CHANNELS.iter().enumerate() {
         let desc = format!("{} ({} per count)", c.description, fmt_scale(c.scale, c.unit));
         b.add(
@@ -287,7 +292,13 @@ pub(super) fn build() -> Vec<Entry> {
 
 /// The catalogue as `n ID, …` (the numbers from `number`): written from it, never by hand.
 fn fault_list(number: impl Fn(FaultKind) -> usize) -> String {
-    CATALOGUE.iter().map(|f| format!("{} {}", number(f.kind), f.id)).collect::<Vec<_>>().join(", ")
+    fault_list_where(number, |_| true)
+}
+
+/// [`fault_list`] of the kinds `keep` selects.
+fn fault_list_where(number: impl Fn(FaultKind) -> usize, keep: impl Fn(FaultKind) -> bool) -> String {
+    let entries = CATALOGUE.iter().filter(|f| keep(f.kind));
+    entries.map(|f| format!("{} {}", number(f.kind), f.id)).collect::<Vec<_>>().join(", ")
 }
 
 /// The trip codes as `1 short_circuit, …`.

@@ -60,13 +60,7 @@ pub fn run(opts: &Options, on_listening: impl FnOnce(SocketAddr)) -> Result<(), 
         .enable_all()
         .build()
         .map_err(|e| GatewayError::Io { what: "cannot start the tokio runtime".into(), source: e })?;
-    let std_listener = std::net::TcpListener::bind(opts.listen)
-        .map_err(|e| GatewayError::Io { what: format!("cannot listen on {}", opts.listen), source: e })?;
-    std_listener
-        .set_nonblocking(true)
-        .map_err(|e| GatewayError::Io { what: "listener".into(), source: e })?;
-    let addr =
-        std_listener.local_addr().map_err(|e| GatewayError::Io { what: "listener".into(), source: e })?;
+    let (std_listener, addr) = crate::listen(opts.listen)?;
 
     let shared = Arc::new(Shared::new());
     let (tx, rx) = link::channel();

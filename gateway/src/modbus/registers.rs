@@ -98,6 +98,7 @@ fn words_of(e: &Entry, core: &Core, v: &View) -> [u16; 2] {
         Point::WatchdogLeftMs => v.watchdog_left_ms.into(),
         Point::TripCode(d) => im.trip_code[d].into(),
         Point::FaultMask => (im.fault_mask & 0xFFFF).into(),
+        Point::FaultMaskHigh => (im.fault_mask >> 16).into(),
         Point::Heartbeat => core.heartbeat.into(),
         Point::KzSetpoint => {
             core.k_z_setpoint.map_or((im.k_z * 1000.0).round().clamp(0.0, 65535.0), f64::from)

@@ -1,4 +1,5 @@
-//! The dashboard's side of the bus: connects to the instance, drains `status` and `samples` into
+//! The dashboard's side of the bus: connects to the instance, drains `status`, `samples` and a
+//! detector's `alarms` into
 //! the [`Dashboard`] without ever waiting, notices when the node dies and reconnects when one
 //! comes back. Only [`Link::send`] waits, for at most the request timeout.
 
@@ -6,7 +7,7 @@ use super::events::Operator;
 use super::state::{Dashboard, Verdict};
 use bus::BusError;
 use bus::client::{Bus, HmiClient, Subscription};
-use bus::wire::{Sample, Status};
+use bus::wire::{Alarm, Sample, Status};
 use std::time::{Duration, Instant};
 
 /// Between two attempts to open the instance.
@@ -17,6 +18,8 @@ pub const ALIVE_CHECK: Duration = Duration::from_millis(500);
 pub const SILENT_AFTER: Duration = Duration::from_secs(1);
 /// The samples subscriber's buffer (about 4 s at the default 1 ms tick).
 const SAMPLE_BUFFER: usize = 4096;
+/// The alarms subscriber's buffer: only the newest verdict is shown.
+const ALARM_BUFFER: usize = 16;
 /// At most this many samples are taken per poll, so that an `afap` node cannot hold the UI.
 const MAX_SAMPLES_PER_POLL: usize = 2 * SAMPLE_BUFFER;
 
@@ -24,13 +27,21 @@ const MAX_SAMPLES_PER_POLL: usize = 2 * SAMPLE_BUFFER;
 struct Ports {
     status: Subscription<Status>,
     samples: Subscription<Sample>,
+    /// A detector's verdicts (only the latest is shown).
+    alarms: Subscription<Alarm>,
     hmi: HmiClient,
     bus: Bus,
 }
 
 impl Ports {
     fn on(bus: Bus) -> Result<Self, BusError> {
-        Ok(Self { status: bus.status(4)?, samples: bus.samples(SAMPLE_BUFFER)?, hmi: bus.hmi()?, bus })
+        Ok(Self {
+            status: bus.status(4)?,
+            samples: bus.samples(SAMPLE_BUFFER)?,
+            alarms: bus.alarms(ALARM_BUFFER)?,
+            hmi: bus.hmi()?,
+            bus,
+        })
     }
 }
 
@@ -135,6 +146,9 @@ impl Link {
                 Some(s) => state.push_sample(&s),
                 None => break,
             }
+        }
+        if let Some(a) = p.alarms.latest()? {
+            state.alarm = Some(a);
         }
         Ok(())
     }

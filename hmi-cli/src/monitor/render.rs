@@ -4,8 +4,8 @@
 use super::link::RETRY;
 use super::state::{Connection, Dashboard, FaultMenu, Trace, Traces};
 use crate::status::{control_mode_name, fault_ids, run_state_name, time_mode_name, trip_name};
-use bus::catalog::CATALOGUE;
-use bus::wire::{DRIVES, DriveStatus, LoopHealth, MAX, P50, P99, Sample, Status, TIME_REALTIME};
+use bus::catalog::{CATALOGUE, FaultKind};
+use bus::wire::{Alarm, DRIVES, DriveStatus, LoopHealth, MAX, P50, P99, Sample, Status, TIME_REALTIME};
 use ratatui::Frame;
 use ratatui::layout::{Constraint, Flex, Layout, Rect};
 use ratatui::style::{Color, Style, Stylize};
@@ -144,9 +144,9 @@ fn dashboard(frame: &mut Frame, area: Rect, d: &Dashboard, s: &Status) {
     );
     let faults = fault_ids(s.fault_mask).len().max(1) as u16;
     let [gear, fault_area, signal_area, health_area] =
-        Layout::vertical([Length(8), Length(faults + 2), Length(4), Fill(1)]).areas(side);
+        Layout::vertical([Length(8), Length(faults + 3), Length(4), Fill(1)]).areas(side);
     switchgear(frame, gear, s);
-    active_faults(frame, fault_area, s);
+    active_faults(frame, fault_area, s, d.alarm.as_ref());
     signals(frame, signal_area, d.sample.as_ref());
     loop_health(frame, health_area, &s.health);
 }
@@ -260,13 +260,31 @@ fn significant(v: f64) -> String {
     }
 }
 
-fn active_faults(frame: &mut Frame, area: Rect, s: &Status) {
+/// The truth (the faults in force) and, beneath it, the detector's latest verdict.
+fn active_faults(frame: &mut Frame, area: Rect, s: &Status, alarm: Option<&Alarm>) {
     let active: Vec<_> = CATALOGUE.iter().filter(|f| s.fault_mask & (1 << f.kind.index()) != 0).collect();
-    let lines: Vec<Line> = if active.is_empty() {
+    let mut lines: Vec<Line> = if active.is_empty() {
         vec![Line::from(lamp(true, "none").to_vec())]
     } else {
         active.iter().map(|f| Line::from(lamp(false, format!("{:<3} {}", f.id, f.name)).to_vec())).collect()
     };
+    lines.push(match alarm {
+        None => Line::from("detector: none").fg(DIM),
+        Some(a) => {
+            let diagnosed = match usize::from(a.fault_code).checked_sub(1).and_then(FaultKind::from_index) {
+                Some(k) => k.id(),
+                None if a.fault_code == 0 => "-",
+                None => "?",
+            };
+            let text = format!(
+                "detector: {} fault {diagnosed} score {:.2} @ {}",
+                if a.alarm != 0 { "ALARM" } else { "quiet" },
+                a.score,
+                a.tick
+            );
+            Line::from(lamp(a.alarm == 0, text).to_vec())
+        }
+    });
     let title = format!(" Active faults ({}) ", active.len());
     frame.render_widget(Paragraph::new(lines).block(Block::bordered().title(title)), area);
 }

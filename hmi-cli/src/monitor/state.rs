@@ -1,9 +1,9 @@
 //! The dashboard's state: plain data, no terminal and no bus. The link fills it from the node's
-//! `status` and `samples`, the keys change the menu and the message, and `render` draws it.
+//! `status`, `samples` and a detector's `alarms`, the keys change the menu and the message, and `render` draws it.
 
 use bus::BusError;
 use bus::catalog::{CATALOGUE, FaultInfo, FaultKind};
-use bus::wire::{DRIVES, HmiReply, Sample, Status};
+use bus::wire::{Alarm, DRIVES, HmiReply, Sample, Status};
 use std::time::Duration;
 
 /// Sim time the charts show, ns (the last 10 s).
@@ -28,6 +28,8 @@ pub struct Dashboard {
     pub menu: FaultMenu,
     /// The verdict of the last command the operator sent.
     pub message: Option<Verdict>,
+    /// A detector's latest verdict on `alarms` (None until one arrived on this connection).
+    pub alarm: Option<Alarm>,
 }
 
 impl Dashboard {
@@ -41,6 +43,7 @@ impl Dashboard {
             traces: Traces::default(),
             menu: FaultMenu::default(),
             message: None,
+            alarm: None,
         }
     }
 
@@ -66,6 +69,7 @@ impl Dashboard {
         self.status = None;
         self.sample = None;
         self.status_silent_for = None;
+        self.alarm = None;
         self.traces.clear();
     }
 
@@ -254,7 +258,7 @@ mod tests {
     fn menu_wraps_around_the_catalogue() {
         let mut m = FaultMenu::default();
         m.up();
-        assert_eq!(m.entries[m.selected].id, "PL");
+        assert_eq!(m.entries[m.selected].id, CATALOGUE[CATALOGUE.len() - 1].id);
         m.down();
         assert_eq!(m.selected_kind(), FaultKind::SupplyDrop);
     }

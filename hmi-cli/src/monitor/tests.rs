@@ -211,3 +211,32 @@ fn small_terminals_still_draw() {
         draw(&d, w, h);
     }
 }
+
+#[test]
+fn the_detectors_latest_verdict_shows_beside_the_faults_in_force() {
+    let mut d = running();
+    let (rows, _) = draw(&d, 120, 40);
+    assert!(contains(&rows, "detector: none"), "{}", rows.join("\n"));
+    d.alarm = Some(bus::wire::Alarm {
+        tick: 12_340,
+        alarm: 1,
+        fault_code: FaultKind::MaterialOverload.index() as u8 + 1,
+        score: 3.25,
+        ..Default::default()
+    });
+    let (rows, buf) = draw(&d, 120, 40);
+    let id = FaultKind::MaterialOverload.id();
+    let line = format!("detector: ALARM fault {id} score 3.25 @ 12340");
+    assert!(contains(&rows, &line), "{line:?} missing from\n{}", rows.join("\n"));
+    // The truth stays beside it: the faults in force, in the same box.
+    assert!(contains(&rows, "Active faults (2)"), "{}", rows.join("\n"));
+    assert_eq!(
+        lamp_colour(&rows, &buf, "detector: ALARM", "detector"),
+        lamp_colour(&rows, &buf, "U6 ", "U6")
+    );
+    d.alarm = Some(bus::wire::Alarm { tick: 12_341, alarm: 0, score: -0.5, ..Default::default() });
+    let (rows, _) = draw(&d, 120, 40);
+    assert!(contains(&rows, "detector: quiet fault - score -0.50 @ 12341"), "{}", rows.join("\n"));
+    d.lost(1);
+    assert!(d.alarm.is_none(), "a lost node's verdicts are forgotten");
+}

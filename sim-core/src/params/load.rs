@@ -19,7 +19,7 @@ pub enum ConfigError {
 }
 
 /// The top-level sections, in file order; a parameter set has exactly these.
-const SECTIONS: [&str; 13] = [
+const SECTIONS: [&str; 14] = [
     "supply",
     "motor",
     "coupling",
@@ -33,7 +33,14 @@ const SECTIONS: [&str; 13] = [
     "protection",
     "breaker",
     "sequencer",
+    "sprocket",
 ];
+
+/// Sections and fields added after the first parameter files were written. A file without them
+/// means what the built-in default says (the paper's model: no slack chain, no polygon effect),
+/// so older files keep loading.
+const OPTIONAL_SECTIONS: [&str; 1] = ["sprocket"];
+const OPTIONAL_FIELDS: [(&str, &str); 1] = [("chain", "slack")];
 
 /// Loads `path`, applies `overrides` (`section.key=value`, TOML values) and validates the result.
 pub fn load_params(path: &Path, overrides: &[String]) -> Result<Params, ConfigError> {
@@ -52,6 +59,12 @@ pub fn load_params_str(text: &str, file: &str) -> Result<Params, ConfigError> {
     load_with_overrides(text, file, &[])
 }
 
+/// Parses TOML text, applies `overrides` and validates, as [`load_params`] does for a file;
+/// `file` names the text in errors (a bundled config in the Python wheel).
+pub fn load_params_text(text: &str, file: &str, overrides: &[String]) -> Result<Params, ConfigError> {
+    load_with_overrides(text, file, overrides)
+}
+
 fn load_with_overrides(text: &str, file: &str, overrides: &[String]) -> Result<Params, ConfigError> {
     let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| ConfigError::Syntax {
         file: file.to_string(),
@@ -63,12 +76,26 @@ fn load_with_overrides(text: &str, file: &str, overrides: &[String]) -> Result<P
             reason: "empty file: expected the sections [supply], [motor], … of a parameter set".into(),
         });
     }
+    fill_optional(&mut table);
     for arg in overrides {
         apply_override(&mut table, arg)?;
     }
     let params = from_table(table, file)?;
     params.validate(file)?;
     Ok(params)
+}
+
+/// Adds the optional sections and fields a file leaves out, with the built-in default's values.
+fn fill_optional(table: &mut toml::Table) {
+    let defaults: toml::Table = super::DEFAULT_TOML.parse().expect("the built-in config parses");
+    for section in OPTIONAL_SECTIONS {
+        table.entry(section).or_insert_with(|| defaults[section].clone());
+    }
+    for (section, key) in OPTIONAL_FIELDS {
+        if let Some(t) = table.get_mut(section).and_then(|v| v.as_table_mut()) {
+            t.entry(key).or_insert_with(|| defaults[section][key].clone());
+        }
+    }
 }
 
 /// Deserialises section by section, so that every error names its section.
@@ -233,6 +260,7 @@ fn check_section(name: &str, single: toml::Table) -> Result<(), toml::de::Error>
         "protection" => one::<Protection>(value, name),
         "breaker" => one::<Breaker>(value, name),
         "sequencer" => one::<Sequencer>(value, name),
+        "sprocket" => one::<Sprocket>(value, name),
         _ => Ok(()),
     }
 }
@@ -346,5 +374,46 @@ mod tests {
         assert!(e.contains("gearbox.ratio = NaN"), "{e}");
         let p = load(DEFAULT_TOML, &["protection.overload_model=definite-time"]).unwrap();
         assert_eq!(p.protection.overload_model, super::super::OverloadModel::DefiniteTime);
+    }
+
+    #[test]
+    fn a_file_without_the_newer_fields_means_no_slack_and_no_polygon() {
+        let old = DEFAULT_TOML
+            .replace("slack = false", "")
+            .replace("[sprocket]", "")
+            .replace("teeth = 7", "")
+            .replace("polygon = false", "");
+        let p = load(&old, &[]).unwrap();
+        assert_eq!(p, load(DEFAULT_TOML, &[]).unwrap());
+        assert!(!p.chain.slack && !p.sprocket.polygon && p.sprocket.teeth == 7);
+        // An override reaches a field the file left out.
+        let p = load(&old, &["sprocket.polygon=true", "chain.slack=true"]).unwrap();
+        assert!(p.sprocket.polygon && p.chain.slack);
+    }
+
+    #[test]
+    fn bad_slack_and_sprocket_values_are_one_line_errors() {
+        let cases = [
+            (
+                DEFAULT_TOML.replace("slack = false", "slack = 3"),
+                "chain.slack: expected true or false, found an integer (3)",
+            ),
+            (
+                DEFAULT_TOML.replace("teeth = 7", "teeth = 2"),
+                "sprocket.teeth = 2 is out of range: allowed an integer 3 ≤ x ≤ 60",
+            ),
+            (DEFAULT_TOML.replace("teeth = 7", "teeth = 7.5"), "sprocket.teeth"),
+            (DEFAULT_TOML.replace("polygon = false", "polygon = \"yes\""), "sprocket.polygon"),
+            (
+                DEFAULT_TOML.replace("[sprocket]\n", "[sprocket]\npitch_m = 0.1\n"),
+                "sprocket: unknown field `pitch_m`",
+            ),
+        ];
+        for (text, want) in cases {
+            let e = load(&text, &[]).unwrap_err().to_string();
+            assert!(e.starts_with("t.toml: ") && e.contains(want) && !e.contains('\n'), "{e}");
+        }
+        let e = load(DEFAULT_TOML, &["sprocket.teeth=61"]).unwrap_err().to_string();
+        assert!(e.contains("sprocket.teeth = 61 is out of range"), "{e}");
     }
 }

@@ -7,7 +7,7 @@
 mod load;
 mod validate;
 
-pub use load::{ConfigError, load_params, load_params_str};
+pub use load::{ConfigError, load_params, load_params_str, load_params_text};
 
 use serde::{Deserialize, Serialize};
 
@@ -28,6 +28,7 @@ pub struct Params {
     pub protection: Protection,
     pub breaker: Breaker,
     pub sequencer: Sequencer,
+    pub sprocket: Sprocket,
 }
 
 /// Three-phase supply of the face (docs/model.md §2).
@@ -134,6 +135,9 @@ pub struct Chain {
     pub scraper_pitch_m: f64,
     /// Kelvin–Voigt damping ratio ζ of the highest lumped mode (0 = pure elastic, as the paper).
     pub damping_ratio: f64,
+    /// Tension-only segments: a segment's force is never negative and its damping acts only
+    /// while it is taut (docs/model.md §6). Off (the paper's linear chain) when absent.
+    pub slack: bool,
 }
 
 /// Excavated material on the upper tendon (docs/model.md §7).
@@ -251,6 +255,19 @@ pub struct Sequencer {
     /// A local start is refused until this long after the drives last conducted: reclosing
     /// onto a running-down motor's residual flux trips short-circuit.
     pub restart_lockout_s: f64,
+}
+
+/// The sprockets' teeth, for the polygon (chordal) effect (docs/model.md §6). The section is
+/// optional: without it, 7 teeth and the effect off.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sprocket {
+    /// Teeth z of each sprocket: the chain wraps it as a polygon of z sides of radius
+    /// `gearbox.sprocket_radius_m`.
+    pub teeth: u32,
+    /// Chordal action on: the chain's speed and force at each sprocket ripple at the
+    /// tooth-pass frequency.
+    pub polygon: bool,
 }
 
 /// Rotor cages at most (the state layout reserves room for two).

@@ -129,6 +129,8 @@ impl Params {
         c.non_negative("chain.scraper_mass_kg", ch.scraper_mass_kg, 1000.0)?;
         c.real("chain.scraper_pitch_m", ch.scraper_pitch_m, 0.1, 100.0, false)?;
         c.non_negative("chain.damping_ratio", ch.damping_ratio, 1.0)?;
+        // Fewer than 3 teeth is no polygon; beyond 60 the ripple is below 0.14 % (docs/model.md §6).
+        c.int("sprocket.teeth", self.sprocket.teeth, 3, 60)?;
 
         c.non_negative("material.mass_kg_per_m", self.material.mass_kg_per_m, 10_000.0)?;
         c.non_negative("material.mass_coefficient", self.material.mass_coefficient, 10.0)?;

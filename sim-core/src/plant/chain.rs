@@ -11,6 +11,8 @@ pub struct ChainModel {
     n: usize,
     stiffness: f64,
     damping: f64,
+    /// Tension-only segments (`chain.slack`).
+    slack: bool,
     /// Chain + scrapers per node, m_c·l (kg).
     chain_mass: f64,
     /// J_g/r² at the sprocket nodes (kg).
@@ -24,6 +26,8 @@ pub struct ChainModel {
     c: f64,
     d: f64,
     inv_v_eps: f64,
+    /// Whether b, c or d is non-zero (otherwise the resistance polynomial is the constant a).
+    polynomial: bool,
     gravity: f64,
     cos_slope: f64,
     sin_slope: f64,
@@ -36,14 +40,49 @@ struct ClassConstants {
     inv_mass: [f64; 3],
     g_mf_cos: [f64; 3],
     friction: [f64; 3],
+    /// g·m_f·cos γ·a: the resistance's magnitude when b = c = d = 0.
+    coulomb: [f64; 3],
     slope_force: [f64; 3],
 }
+
+/// Nodes of the loop at most: 2 × the largest `chain.nodes_per_tendon` validation allows.
+const MAX_NODES: usize = 400;
 
 const UPPER: usize = 0;
 const LOWER: usize = 1;
 const SPROCKET: usize = 2;
 
 /// Which tendon a node is on, for its friction coefficient and slope sign.
+/// The force a segment carries, from its elastic force `f` (the state) and its Kelvin–Voigt
+/// term: linear, or with `SLACK` tension-only, never negative and damped only while taut (f > 0).
+/// Taut and never compressed, both give the same bits.
+#[inline(always)]
+fn segment_force<const SLACK: bool>(f: f64, damping_term: f64) -> f64 {
+    let t = f + damping_term;
+    if !SLACK {
+        t
+    } else if f > 0.0 {
+        t.max(0.0)
+    } else {
+        0.0
+    }
+}
+
+/// Each node's net spring force T_j − T_{j−1} into `dv`, T_j the force of segment j (between
+/// nodes j and j+1 of the loop). Each force is computed twice rather than carried from the last
+/// node, so that the interior loop has no dependency between iterations and vectorises (same
+/// arithmetic, so the same bits).
+#[inline(always)]
+fn net_spring_forces<const SLACK: bool>(v: &[f64], f: &[f64], dv: &mut [f64], cd: f64) {
+    let m = v.len();
+    let tension = |j: usize, next: usize| segment_force::<SLACK>(f[j], cd * (v[next] - v[j]));
+    dv[0] = tension(0, 1) - tension(m - 1, 0);
+    for j in 1..m - 1 {
+        dv[j] = tension(j, j + 1) - tension(j - 1, j);
+    }
+    dv[m - 1] = tension(m - 1, 0) - tension(m - 2, m - 1);
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Place {
     Sprocket,
@@ -71,6 +110,7 @@ impl ChainModel {
             n,
             stiffness,
             damping: p.chain.damping_ratio * (stiffness * m_c * l).sqrt(),
+            slack: p.chain.slack,
             chain_mass: m_c * l,
             sprocket_mass: p.gearbox.sprocket_inertia_kg_m2 / (r * r),
             friction_a: p.resistance.friction_a,
@@ -78,6 +118,9 @@ impl ChainModel {
             c: p.resistance.friction_c_s2_per_m2,
             d: p.resistance.friction_d_s3_per_m3,
             inv_v_eps: 1.0 / p.resistance.smoothing_speed_m_s,
+            polynomial: p.resistance.friction_b_s_per_m != 0.0
+                || p.resistance.friction_c_s2_per_m2 != 0.0
+                || p.resistance.friction_d_s3_per_m3 != 0.0,
             gravity: p.resistance.gravity_m_s2,
             cos_slope: libm::cos(p.resistance.slope_rad),
             sin_slope: libm::sin(p.resistance.slope_rad),
@@ -105,16 +148,53 @@ impl ChainModel {
         if drive == AUX_DRIVE { 0 } else { self.n }
     }
 
+    /// Length of one segment, l = L/N (m).
+    pub fn segment_length_m(&self) -> f64 {
+        self.upper_weight
+    }
+
     /// The head sprocket node, where v_n is measured.
     pub fn head_node(&self) -> usize {
         self.n
     }
 
-    /// Total spring force of spring j (elastic + Kelvin–Voigt), N.
+    /// Total spring force of spring j (elastic + Kelvin–Voigt, tension-only when slack), N.
     pub fn spring_force(&self, chain: &[f64], j: usize) -> f64 {
         let m = self.nodes();
         let (v, f) = chain.split_at(m);
-        f[j] + self.damping * (v[(j + 1) % m] - v[j])
+        let damping_term = self.damping * (v[(j + 1) % m] - v[j]);
+        if self.slack {
+            segment_force::<true>(f[j], damping_term)
+        } else {
+            segment_force::<false>(f[j], damping_term)
+        }
+    }
+
+    /// The largest and smallest segment force of a chain state (N), as [`Self::spring_force`]
+    /// gives them, in one pass without the loop's index wrap inside.
+    pub fn spring_force_range(&self, chain: &[f64]) -> (f64, f64) {
+        if self.slack { self.force_range::<true>(chain) } else { self.force_range::<false>(chain) }
+    }
+
+    fn force_range<const SLACK: bool>(&self, chain: &[f64]) -> (f64, f64) {
+        let m = self.nodes();
+        let (v, f) = chain.split_at(m);
+        let (v, f) = (&v[..m], &f[..m]);
+        let cd = self.damping;
+        let force = |j: usize, next: f64| segment_force::<SLACK>(f[j], cd * (next - v[j]));
+        // Four running extremes, merged at the end: a finite state has no NaN and no −0 force,
+        // so the order does not change the result, and the loop vectorises.
+        let (mut max, mut min) = ([f64::NEG_INFINITY; 4], [f64::INFINITY; 4]);
+        for j in 0..m - 1 {
+            let t = force(j, v[j + 1]);
+            let lane = j % 4;
+            max[lane] = if t > max[lane] { t } else { max[lane] };
+            min[lane] = if t < min[lane] { t } else { min[lane] };
+        }
+        let t = force(m - 1, v[0]);
+        let max = max.iter().fold(t, |a, &b| a.max(b));
+        let min = min.iter().fold(t, |a, &b| a.min(b));
+        (max, min)
     }
 
     /// Motion resistance W_j of node j at speed q (eq. 39).
@@ -146,12 +226,14 @@ impl ChainModel {
             c.inv_mass[k] = 1.0 / inertia;
             c.g_mf_cos[k] = self.gravity * m_f * self.cos_slope;
             c.friction[k] = a;
+            c.coulomb[k] = c.g_mf_cos[k] * a;
             c.slope_force[k] = self.gravity * m_f * slope_sign * self.sin_slope;
         }
         c
     }
 
     /// Chain derivatives: `chain` = [v_0..v_2N−1, F_0..F_2N−1].
+    #[inline(always)]
     pub fn derivatives(&self, chain: &[f64], d: &mut [f64], drive_force: [f64; DRIVES], s: &StageInputs) {
         let m = self.nodes();
         let (v, f) = chain.split_at(m);
@@ -159,50 +241,165 @@ impl ChainModel {
         let cc = self.class_constants(s);
         let (k, cd) = (self.stiffness, self.damping);
         assert!(m >= 2 && v.len() == m && f.len() == m && dv.len() == m && df.len() == m);
-        // Tension of spring j (between nodes j and j+1 of the loop): elastic + Kelvin–Voigt.
-        let tension = |j: usize, next: usize| f[j] + cd * (v[next] - v[j]);
-        // Spring rates, and each node's net spring force T_j − T_{j−1}. Each tension is computed
-        // twice rather than carried from the last node, so that the interior loop has no
-        // dependency between iterations and vectorises (same arithmetic, so the same bits).
+        // Spring rates: the elastic force follows the stretch rate, taut or slack (when slack,
+        // −F/k is the slack length taken up).
         for j in 0..m - 1 {
             df[j] = k * (v[j + 1] - v[j]);
         }
         df[m - 1] = k * (v[0] - v[m - 1]);
-        dv[0] = tension(0, 1) - tension(m - 1, 0);
-        for j in 1..m - 1 {
-            dv[j] = tension(j, j + 1) - tension(j - 1, j);
+        // A broken or jammed chain takes the general pass, whose net spring forces the fault hooks
+        // can change; the healthy chain never pays for them.
+        let faulted = s.chain_faults.breaks.iter().any(Option::is_some)
+            || s.chain_faults.jams.iter().any(Option::is_some);
+        match (self.slack, cd == 0.0 && !faulted) {
+            (false, true) => self.accelerate_undamped::<false>(dv, v, f, &cc, drive_force),
+            (true, true) => self.accelerate_undamped::<true>(dv, v, f, &cc, drive_force),
+            (false, false) => self.accelerate_damped::<false>(dv, v, f, &cc, drive_force, &s.chain_faults),
+            (true, false) => self.accelerate_damped::<true>(dv, v, f, &cc, drive_force, &s.chain_faults),
         }
-        dv[m - 1] = tension(m - 1, 0) - tension(m - 2, m - 1);
-        // Pass 3, per run of nodes of one class: drive force, resistance, inverse mass.
-        let n = self.n;
-        self.accelerate(&mut dv[0..1], &v[0..1], &cc, SPROCKET, drive_force[AUX_DRIVE]);
-        self.accelerate(&mut dv[1..n], &v[1..n], &cc, UPPER, 0.0);
-        self.accelerate(&mut dv[n..n + 1], &v[n..n + 1], &cc, SPROCKET, drive_force[0] + drive_force[1]);
-        self.accelerate(&mut dv[n + 1..m], &v[n + 1..m], &cc, LOWER, 0.0);
     }
 
-    /// dv = (net spring force + push − W(v))/m over a run of nodes of one class.
+    /// Without Kelvin–Voigt damping (the default) a segment's force depends on its own state
+    /// alone, so each node's net force, resistance and acceleration are one pass per run of nodes
+    /// of one class. (f + 0·Δv is f for every finite state, so this gives the damped pass's bits.)
     #[inline(always)]
-    fn accelerate(&self, dv: &mut [f64], v: &[f64], cc: &ClassConstants, class: usize, push: f64) {
-        let (a, g_mf_cos, slope, inv_m) =
-            (cc.friction[class], cc.g_mf_cos[class], cc.slope_force[class], cc.inv_mass[class]);
-        let (b, c, d, inv_v_eps) = (self.b, self.c, self.d, self.inv_v_eps);
-        let node = |dv: f64, q: f64, sign: f64| {
-            let aq = q.abs();
-            let poly = a + aq * (b + aq * (c + aq * d));
-            let w = g_mf_cos * poly * sign + slope;
-            (dv + push - w) * inv_m
-        };
+    fn accelerate_undamped<const SLACK: bool>(
+        &self,
+        dv: &mut [f64],
+        v: &[f64],
+        f: &[f64],
+        cc: &ClassConstants,
+        drive_force: [f64; DRIVES],
+    ) {
+        let (n, m) = (self.n, self.nodes());
+        let t = |f: f64| segment_force::<SLACK>(f, 0.0);
+        // The tail sprocket (node 0) closes the loop: its trailing segment is the last one.
+        let net0 = t(f[0]) - t(f[m - 1]);
+        self.accelerate(&mut dv[0..1], &v[0..1], &[net0], cc, SPROCKET, drive_force[AUX_DRIVE]);
+        self.accelerate_run::<SLACK>(dv, v, f, (1, n), cc, UPPER, 0.0);
+        self.accelerate_run::<SLACK>(dv, v, f, (n, n + 1), cc, SPROCKET, drive_force[0] + drive_force[1]);
+        self.accelerate_run::<SLACK>(dv, v, f, (n + 1, m), cc, LOWER, 0.0);
+    }
+
+    /// Nodes lo..hi (lo ≥ 1) of one class, undamped: net force T_j − T_{j−1} from the states.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn accelerate_run<const SLACK: bool>(
+        &self,
+        dv: &mut [f64],
+        v: &[f64],
+        f: &[f64],
+        (lo, hi): (usize, usize),
+        cc: &ClassConstants,
+        class: usize,
+        push: f64,
+    ) {
+        let len = hi - lo;
+        let (f_run, f_prev) = (&f[lo..hi], &f[lo - 1..hi - 1]);
+        let (f_run, f_prev) = (&f_run[..len], &f_prev[..len]);
+        let t = |f: f64| segment_force::<SLACK>(f, 0.0);
+        self.accelerate_with(&mut dv[lo..hi], &v[lo..hi], |i| t(f_run[i]) - t(f_prev[i]), cc, class, push);
+    }
+
+    /// With Kelvin–Voigt damping: the net spring forces first, then drive force, resistance
+    /// and inverse mass per run of nodes of one class.
+    fn accelerate_damped<const SLACK: bool>(
+        &self,
+        dv: &mut [f64],
+        v: &[f64],
+        f: &[f64],
+        cc: &ClassConstants,
+        drive_force: [f64; DRIVES],
+        faults: &super::chain_faults::ChainFaults,
+    ) {
+        let (n, m) = (self.n, self.nodes());
+        let mut net = [0.0; MAX_NODES];
+        net_spring_forces::<SLACK>(v, f, &mut net[..m], self.damping);
+        let cd = self.damping;
+        let tension = |j: usize| segment_force::<SLACK>(f[j], cd * (v[(j + 1) % m] - v[j]));
+        // Fault hook (CB): the parted springs' lost tension.
+        if faults.breaks.iter().any(Option::is_some) {
+            super::chain_faults::apply_breaks(faults, &mut net[..m], tension);
+        }
+        // Fault hook (CJ): the obstruction's hold.
+        if faults.jams.iter().any(Option::is_some) {
+            let mass = |j: usize| 1.0 / cc.inv_mass[self.class[j] as usize];
+            super::chain_faults::apply_jams(faults, v, &mut net[..m], mass);
+        }
+        for (lo, hi, class, push) in [
+            (0, 1, SPROCKET, drive_force[AUX_DRIVE]),
+            (1, n, UPPER, 0.0),
+            (n, n + 1, SPROCKET, drive_force[0] + drive_force[1]),
+            (n + 1, m, LOWER, 0.0),
+        ] {
+            self.accelerate(&mut dv[lo..hi], &v[lo..hi], &net[lo..hi], cc, class, push);
+        }
+    }
+
+    /// dv = (net + push − W(v))/m over a run of nodes of one class, `net` their net spring
+    /// forces.
+    #[inline(always)]
+    fn accelerate(
+        &self,
+        dv: &mut [f64],
+        v: &[f64],
+        net: &[f64],
+        cc: &ClassConstants,
+        class: usize,
+        push: f64,
+    ) {
+        let len = dv.len();
+        let net = &net[..len];
+        self.accelerate_with(dv, v, |i| net[i], cc, class, push);
+    }
+
+    /// As [`Self::accelerate`], with node i's net spring force `net(i)`.
+    #[inline(always)]
+    fn accelerate_with(
+        &self,
+        dv: &mut [f64],
+        v: &[f64],
+        net: impl Fn(usize) -> f64,
+        cc: &ClassConstants,
+        class: usize,
+        push: f64,
+    ) {
+        let len = dv.len();
+        let v = &v[..len];
+        let (slope, inv_m, inv_v_eps) = (cc.slope_force[class], cc.inv_mass[class], self.inv_v_eps);
         // Running, every node's tanh is exactly ±1: then the sign alone (same bits, less
         // work); at low speed, the branch-free tanh. Both loops vectorise.
         let all_saturated = v.iter().fold(true, |all, &q| all & ((q * inv_v_eps).abs() > 20.0));
-        if all_saturated {
-            for (dv, &q) in dv.iter_mut().zip(v) {
-                *dv = node(*dv, q, f64::copysign(1.0, q));
+        if self.polynomial {
+            let (a, g_mf_cos) = (cc.friction[class], cc.g_mf_cos[class]);
+            let (b, c, d) = (self.b, self.c, self.d);
+            let node = |net: f64, q: f64, sign: f64| {
+                let aq = q.abs();
+                let poly = a + aq * (b + aq * (c + aq * d));
+                let w = g_mf_cos * poly * sign + slope;
+                (net + push - w) * inv_m
+            };
+            if all_saturated {
+                for i in 0..len {
+                    dv[i] = node(net(i), v[i], f64::copysign(1.0, v[i]));
+                }
+            } else {
+                for i in 0..len {
+                    dv[i] = node(net(i), v[i], vecmath::tanh(v[i] * inv_v_eps));
+                }
             }
         } else {
-            for (dv, &q) in dv.iter_mut().zip(v) {
-                *dv = node(*dv, q, vecmath::tanh(q * inv_v_eps));
+            // b = c = d = 0: the polynomial is a to the bit, so W = (g·m_f·cos γ·a)·sgn + slope.
+            let coulomb = cc.coulomb[class];
+            let node = |net: f64, sign: f64| (net + push - (coulomb * sign + slope)) * inv_m;
+            if all_saturated {
+                for i in 0..len {
+                    dv[i] = node(net(i), f64::copysign(1.0, v[i]));
+                }
+            } else {
+                for i in 0..len {
+                    dv[i] = node(net(i), vecmath::tanh(v[i] * inv_v_eps));
+                }
             }
         }
     }

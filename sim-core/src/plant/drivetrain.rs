@@ -33,6 +33,10 @@ pub struct DrivetrainRates {
     pub d_state: [f64; 4],
     /// F_d = i·η·M_sh/r (N).
     pub chain_force_n: f64,
+    /// M_sh (N·m).
+    pub shaft_torque_nm: f64,
+    /// i·η·M_sh (N·m).
+    pub sprocket_torque_nm: f64,
 }
 
 impl DrivetrainModel {
@@ -59,23 +63,25 @@ impl DrivetrainModel {
     }
 
     /// Coupling torque M_c = f·C·ω_p|ω_p|·Δω/(s_c|ω_p| + |Δω| + ε).
+    #[inline(always)]
     pub fn coupling_torque(&self, fill: f64, w_pump: f64, w_turbine: f64) -> f64 {
         let slip = w_pump - w_turbine;
         fill * self.coupling_c * w_pump * w_pump.abs() * slip
             / (self.coupling_sc * w_pump.abs() + slip.abs() + self.epsilon)
     }
 
-    /// Twist rate dφ/dt = ω_t − i·v_b/r.
-    fn twist_rate(&self, w_turbine: f64, v_sprocket: f64) -> f64 {
-        w_turbine - self.ratio * v_sprocket / self.radius
+    /// The sprocket's pitch radius r (m): its effective radius without the polygon effect.
+    pub fn sprocket_radius_m(&self) -> f64 {
+        self.radius
     }
 
-    /// Shaft torque M_sh = c·φ + μ·dφ/dt of a drive's state block.
-    pub fn shaft_torque(&self, xs: &[f64], v_sprocket: f64) -> f64 {
-        self.stiffness * xs[TWIST] + self.damping * self.twist_rate(xs[W_T], v_sprocket)
+    /// Twist rate dφ/dt = ω_t − i·v_b/r, r the sprocket's effective radius now.
+    fn twist_rate(&self, w_turbine: f64, v_sprocket: f64, radius_m: f64) -> f64 {
+        w_turbine - self.ratio * v_sprocket / radius_m
     }
 
     /// η = η_p^tanh(M_sh/M_ε): η_p motoring, 1/η_p back-driven, smooth in between.
+    #[inline(always)]
     fn efficiency(&self, m_sh: f64) -> f64 {
         // Beyond |x| = 20, tanh is exactly ±1 in f64: skip the transcendental calls.
         let x = m_sh / self.efficiency_torque;
@@ -89,21 +95,33 @@ impl DrivetrainModel {
     }
 
     /// Torque at the sprocket, i·η·M_sh (N·m).
+    #[inline(always)]
     pub fn sprocket_torque(&self, m_sh: f64) -> f64 {
         self.ratio * self.efficiency(m_sh) * m_sh
     }
 
-    /// Derivatives of [ω_m, ω_t, φ, f] given the motor torque and the sprocket's chain speed.
-    pub fn derivatives(&self, xs: &[f64], motor_torque: f64, v_sprocket: f64) -> DrivetrainRates {
+    /// Derivatives of [ω_m, ω_t, φ, f] given the motor torque, the sprocket's chain speed and
+    /// its effective radius (r, or r·cos θ with the polygon effect).
+    #[inline(always)]
+    pub fn derivatives(
+        &self,
+        xs: &[f64],
+        motor_torque: f64,
+        v_sprocket: f64,
+        radius_m: f64,
+    ) -> DrivetrainRates {
         let (w_m, w_t, fill) = (xs[W_M], xs[W_T], xs[FILL]);
         let m_c = self.coupling_torque(fill, w_m, w_t);
-        let twist_rate = self.twist_rate(w_t, v_sprocket);
+        let twist_rate = self.twist_rate(w_t, v_sprocket, radius_m);
         let m_sh = self.stiffness * xs[TWIST] + self.damping * twist_rate;
         let d_fill =
             if self.delayed_fill && w_m > self.fill_threshold { (1.0 - fill) / self.fill_tau } else { 0.0 };
+        let sprocket_torque_nm = self.sprocket_torque(m_sh);
         DrivetrainRates {
             d_state: [(motor_torque - m_c) / self.j1, (m_c - m_sh) / self.j2, twist_rate, d_fill],
-            chain_force_n: self.sprocket_torque(m_sh) / self.radius,
+            chain_force_n: sprocket_torque_nm / radius_m,
+            shaft_torque_nm: m_sh,
+            sprocket_torque_nm,
         }
     }
 }

@@ -2,13 +2,16 @@
 //! vector integrated by RK4. This module holds only constants and pure derivative code.
 
 mod chain;
+pub mod chain_faults;
 mod drivetrain;
 pub mod motor;
+pub mod sprocket;
 pub mod supply;
 
 pub use chain::ChainModel;
 pub use drivetrain::DrivetrainModel;
 pub use motor::{MotorCurrents, MotorModel};
+pub use sprocket::SprocketModel;
 
 use crate::params::Params;
 
@@ -42,6 +45,27 @@ pub struct StageInputs {
     pub friction_lower: f64,
     /// Material per metre at k_z = 1 (m_u + U3's Δm), kg/m.
     pub material_kg_per_m: f64,
+    /// Chain breaks and jams (CB, CJ) in force; none when healthy.
+    pub chain_faults: chain_faults::ChainFaults,
+}
+
+impl StageInputs {
+    /// Whether `other` is the same to the bit, field by field (every field: one added to the
+    /// struct must be added here) (so a derivative evaluated with it is reusable;
+    /// `==` would take 0.0 for −0.0).
+    pub fn same_bits(&self, other: &Self) -> bool {
+        let f = |a: f64, b: f64| a.to_bits() == b.to_bits();
+        f(self.supply_sin_cos.0, other.supply_sin_cos.0)
+            && f(self.supply_sin_cos.1, other.supply_sin_cos.1)
+            && f(self.line_voltage_v, other.line_voltage_v)
+            && (0..DRIVES).all(|d| (0..3).all(|p| f(self.phase_scale[d][p], other.phase_scale[d][p])))
+            && self.conducts == other.conducts
+            && f(self.k_z, other.k_z)
+            && f(self.friction_lower, other.friction_lower)
+            && f(self.material_kg_per_m, other.material_kg_per_m)
+            // Breaks and jams change by whole steps (onset, ramp): equality suffices here.
+            && self.chain_faults == other.chain_faults
+    }
 }
 
 /// Instantaneous signals of the plant, computed from a state at a step boundary.
@@ -60,6 +84,7 @@ pub struct Plant {
     pub motor: MotorModel,
     pub drivetrain: DrivetrainModel,
     pub chain: ChainModel,
+    pub sprocket: SprocketModel,
 }
 
 impl Plant {
@@ -68,12 +93,18 @@ impl Plant {
             motor: MotorModel::new(&p.motor),
             drivetrain: DrivetrainModel::new(p),
             chain: ChainModel::new(p),
+            sprocket: SprocketModel::new(p),
         }
     }
 
-    /// Length of the state vector: 30 + 4N.
+    /// Length of the state vector: 30 + 4N, and the two sprocket angles with the polygon effect.
     pub fn state_len(&self) -> usize {
-        DRIVES * STATES_PER_DRIVE + 2 * self.chain.nodes()
+        self.sprocket_offset() + self.sprocket.states()
+    }
+
+    /// Offset of the sprocket angles (tail, head), after the chain.
+    pub fn sprocket_offset(&self) -> usize {
+        Self::chain_offset() + 2 * self.chain.nodes()
     }
 
     /// Offset of the chain velocities; the spring forces follow them.
@@ -81,45 +112,56 @@ impl Plant {
         DRIVES * STATES_PER_DRIVE
     }
 
-    /// dx/dt at one RK4 stage.
-    pub fn derivatives(&self, x: &[f64], dx: &mut [f64], s: &StageInputs) {
+    /// dx/dt at one RK4 stage, and the plant's signals at `x` (which the step end needs: the
+    /// derivative at a step's end is the next step's first stage, so they come for free).
+    #[inline(always)]
+    pub fn derivatives(&self, x: &[f64], dx: &mut [f64], s: &StageInputs) -> PlantSignals {
         let (sin_t, cos_t) = s.supply_sin_cos;
         let u_m = supply::peak_phase_voltage(s.line_voltage_v);
         let nodes = self.chain.nodes();
-        let (drives, chain) = x.split_at(Self::chain_offset());
-        let (v, _) = chain.split_at(nodes);
+        let (drives, rest) = x.split_at(Self::chain_offset());
+        let (chain, angles) = rest.split_at(2 * nodes);
+        let v = &chain[..nodes];
+        let radius = self.sprocket_radii(angles);
+        let mut out = PlantSignals::default();
         let mut sprocket_force = [0.0; DRIVES];
         for d in 0..DRIVES {
             let o = d * STATES_PER_DRIVE;
             let xs = &drives[o..o + STATES_PER_DRIVE];
             let u = supply::space_vector(sin_t, cos_t, u_m, s.phase_scale[d]);
             let (dpsi, rest) = dx[o..o + STATES_PER_DRIVE].split_at_mut(6);
-            let mc = self.motor.derivatives(&xs[..6], xs[W_M], u, s.conducts[d], dpsi);
+            out.motor[d] = self.motor.derivatives(&xs[..6], xs[W_M], u, s.conducts[d], dpsi);
             let v_b = v[self.chain.sprocket_node(d)];
-            let mech = self.drivetrain.derivatives(xs, mc.torque_nm, v_b);
+            let r = radius[Self::sprocket_of(d)];
+            let mech = self.drivetrain.derivatives(xs, out.motor[d].torque_nm, v_b, r);
             rest.copy_from_slice(&mech.d_state);
             sprocket_force[d] = mech.chain_force_n;
+            out.shaft_torque_nm[d] = mech.shaft_torque_nm;
+            out.sprocket_torque_nm[d] = mech.sprocket_torque_nm;
         }
-        self.chain.derivatives(chain, &mut dx[Self::chain_offset()..], sprocket_force, s);
-    }
-
-    /// Signals at a step boundary (currents, torques) for outputs and protections.
-    pub fn signals(&self, x: &[f64], s: &StageInputs) -> PlantSignals {
-        let mut out = PlantSignals::default();
-        let mut scratch = [0.0; 6];
-        let (sin_t, cos_t) = s.supply_sin_cos;
-        let u_m = supply::peak_phase_voltage(s.line_voltage_v);
-        for d in 0..DRIVES {
-            let o = d * STATES_PER_DRIVE;
-            let xs = &x[o..o + STATES_PER_DRIVE];
-            let u = supply::space_vector(sin_t, cos_t, u_m, s.phase_scale[d]);
-            out.motor[d] = self.motor.derivatives(&xs[..6], xs[W_M], u, s.conducts[d], &mut scratch);
-            let v_b = x[Self::chain_offset() + self.chain.sprocket_node(d)];
-            let m_sh = self.drivetrain.shaft_torque(xs, v_b);
-            out.shaft_torque_nm[d] = m_sh;
-            out.sprocket_torque_nm[d] = self.drivetrain.sprocket_torque(m_sh);
+        let (d_chain, d_angles) = dx[Self::chain_offset()..].split_at_mut(2 * nodes);
+        self.chain.derivatives(chain, d_chain, sprocket_force, s);
+        if self.sprocket.enabled() {
+            // Each sprocket turns as the chain leaves it: dα/dt = v_b/(r·cos θ).
+            for (k, node) in [(sprocket::TAIL, 0), (sprocket::HEAD, self.chain.head_node())] {
+                d_angles[k] = v[node] / radius[k];
+            }
         }
         out
+    }
+
+    /// Which sprocket a drive turns: the auxiliary the tail, the main drives the head.
+    fn sprocket_of(drive: usize) -> usize {
+        if drive == AUX_DRIVE { sprocket::TAIL } else { sprocket::HEAD }
+    }
+
+    /// The effective radius of the tail and head sprockets: r, or r·cos θ with the polygon effect.
+    fn sprocket_radii(&self, angles: &[f64]) -> [f64; sprocket::SPROCKET_ANGLES] {
+        if self.sprocket.enabled() {
+            [self.sprocket.effective_radius_m(angles[0]), self.sprocket.effective_radius_m(angles[1])]
+        } else {
+            [self.drivetrain.sprocket_radius_m(); sprocket::SPROCKET_ANGLES]
+        }
     }
 
     /// Initial state of docs/model.md §1: at rest, springs at pretension, couplings at f0.
@@ -130,6 +172,6 @@ impl Plant {
             x[d * STATES_PER_DRIVE + FILL] = f0;
         }
         let n = self.chain.nodes();
-        x[Self::chain_offset() + n..].fill(p.chain.pretension_n);
+        x[Self::chain_offset() + n..self.sprocket_offset()].fill(p.chain.pretension_n);
     }
 }

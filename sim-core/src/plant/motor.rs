@@ -73,6 +73,7 @@ impl MotorModel {
 
     /// Flux derivatives of one motor. `psi` is [ψsα, ψr1α, ψr2α, ψsβ, ψr1β, ψr2β]; an axis that
     /// does not conduct has i_s = 0 and its ψ_s follows the rotor (docs/model.md §3, §2 phase loss).
+    #[inline(always)]
     pub fn derivatives(
         &self,
         psi: &[f64],

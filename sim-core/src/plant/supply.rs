@@ -34,6 +34,37 @@ pub fn sin_cos(theta: f64) -> (f64, f64) {
     (libm::sin(theta), libm::cos(theta))
 }
 
+/// sin θ and cos θ at every multiple of `step_ns` within one supply cycle. θ depends on the time
+/// only through t mod period, so the table holds exactly what [`sin_cos`]`(`[`angle`]`(t))` gives
+/// for those times (the RK4 stage times), without the libm calls; other times are computed.
+#[derive(Debug, Clone)]
+pub struct SinCosTable {
+    period_ns: u64,
+    step_ns: u64,
+    phase_rad: f64,
+    values: Vec<(f64, f64)>,
+}
+
+impl SinCosTable {
+    pub fn new(period_ns: u64, step_ns: u64, phase_rad: f64) -> Self {
+        let whole = step_ns > 0 && period_ns.is_multiple_of(step_ns);
+        let len = if whole { period_ns / step_ns } else { 0 };
+        let values = (0..len).map(|k| sin_cos(angle(k * step_ns, period_ns, phase_rad))).collect();
+        Self { period_ns, step_ns, phase_rad, values }
+    }
+
+    /// (sin θ, cos θ) at sim time `t_ns`, bit for bit as `sin_cos(angle(t_ns, …))`.
+    #[inline]
+    pub fn at(&self, t_ns: u64) -> (f64, f64) {
+        let within = t_ns % self.period_ns;
+        if !self.values.is_empty() && within.is_multiple_of(self.step_ns) {
+            self.values[(within / self.step_ns) as usize]
+        } else {
+            sin_cos(angle(t_ns, self.period_ns, self.phase_rad))
+        }
+    }
+}
+
 /// Smallest line-to-line RMS voltage of three phases with per-phase `scale`, for undervoltage.
 pub fn min_line_to_line_rms(line_to_line_rms_v: f64, scale: [f64; 3]) -> f64 {
     // Phasors a∠0, b∠−120°, c∠120° with magnitudes scale·U_ph; |x − y| for each pair.
@@ -61,6 +92,16 @@ mod tests {
             // −j·U_m·e^{jθ} = U_m·(sinθ − j cosθ)
             assert!((a - 400.0 * libm::sin(th)).abs() < 1e-9);
             assert!((b + 400.0 * libm::cos(th)).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn table_gives_the_computed_bits() {
+        let t = SinCosTable::new(20_000_000, 250_000, 0.3);
+        for t_ns in (0..100_000_000).step_by(125_000) {
+            let (s, c) = t.at(t_ns);
+            let (s0, c0) = sin_cos(angle(t_ns, 20_000_000, 0.3));
+            assert_eq!((s.to_bits(), c.to_bits()), (s0.to_bits(), c0.to_bits()), "{t_ns}");
         }
     }
 

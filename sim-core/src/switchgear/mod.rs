@@ -2,6 +2,7 @@
 //! voltage, main contactor and protection relay, the mine breaker, the local start/stop
 //! sequencer and the run-state machine. Pure and deterministic like the plant.
 
+pub mod contactor_faults;
 mod protection;
 pub mod run_state;
 mod sequencer;

@@ -2,8 +2,14 @@
 //! matrix's throughput, each as the median of repeated measurements in this run.
 
 mod bare_pair;
+mod foxglove;
 mod gateway;
+mod hmi;
+mod netns;
 mod node;
+mod opcua;
+mod tunnel;
+mod zenoh_pair;
 
 use crate::common::CommonArgs;
 use crate::dataset::run::{self, RunSpec};
@@ -27,10 +33,33 @@ pub struct BenchArgs {
     /// Seconds of each node measurement.
     #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..=600))]
     pub node_seconds: u64,
-    /// Only the Modbus gateway: read round trip beside a bare tokio-modbus server, coil write →
-    /// feedback on the bus, and the node's lateness with 32 polling clients.
+    /// Only the gateways: Modbus read round trip beside a bare tokio-modbus server, coil write →
+    /// feedback on the bus, the node's lateness with 32 polling clients; OPC UA subscription
+    /// latency at 1 and 20 clients and the server's CPU.
     #[arg(long)]
     pub gateway: bool,
+    /// Only the live view: the node's lateness p99 beside `gateway foxglove` with no client, a
+    /// client reading the samples at 1 kHz, and one that stops reading (and is dropped).
+    #[arg(long, conflicts_with = "gateway")]
+    pub foxglove: bool,
+    /// Only the operator's request paths: round trip over `hmi` request-response beside the
+    /// `hmi_request` / `hmi_reply` publish-subscribe path, in realtime and afap.
+    #[arg(long)]
+    pub hmi: bool,
+    /// Only the bus between two hosts: `scraper-sim tunnel` in two network namespaces joined
+    /// by a veth pair (made and removed here; needs root), beside a bare Zenoh pair over it.
+    #[arg(long, conflicts_with = "gateway")]
+    pub tunnel: bool,
+    /// Seconds of each `--tunnel` measurement at 1 kHz.
+    #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u64).range(1..=3600))]
+    pub tunnel_seconds: u64,
+    /// Internal to `--tunnel`: one side of the bare Zenoh pair.
+    #[arg(long, hide = true, value_parser = ["publish", "subscribe"])]
+    pub zenoh_bare: Option<String>,
+    #[arg(long, hide = true, default_value = "")]
+    pub zenoh_bare_endpoint: String,
+    #[arg(long, hide = true, default_value_t = 0)]
+    pub zenoh_bare_count: u64,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -96,8 +125,52 @@ fn time_matrix(params: &Params) -> (f64, u64) {
 }
 
 pub fn run(common: &CommonArgs, args: &BenchArgs) -> Result<()> {
+    if args.hmi {
+        let h = hmi::compare(&common.config, args.node_seconds)?;
+        if args.json {
+            println!("{h}");
+        } else {
+            print_hmi(&h);
+        }
+        return Ok(());
+    }
+    match args.zenoh_bare.as_deref() {
+        Some("publish") => {
+            return zenoh_pair::publish(&args.zenoh_bare_endpoint, args.zenoh_bare_count, 1_000_000);
+        }
+        Some(_) => return zenoh_pair::subscribe(&args.zenoh_bare_endpoint, args.zenoh_bare_count, 1_000_000),
+        None => {}
+    }
+    if args.tunnel {
+        let t = tunnel::compare(&common.config, args.tunnel_seconds)?;
+        if args.json {
+            println!("{t}");
+        } else {
+            print_tunnel(&t);
+        }
+        return Ok(());
+    }
+    if args.foxglove {
+        let v = foxglove::compare(&common.config, args.node_seconds)?;
+        if args.json {
+            println!("{v}");
+        } else {
+            let l = &v["node_lateness_p99_us"];
+            let f = |k: &str| l[k].as_f64().unwrap_or(f64::NAN);
+            println!(
+                "node lateness p99 beside the live view: {:.1} µs with no client, {:.1} µs with one reading at 1 kHz (×{:.2}), {:.1} µs with one stalled (×{:.2})",
+                f("no_client"),
+                f("reading_client_1khz"),
+                f("reading_ratio"),
+                f("stalled_client"),
+                f("stalled_ratio")
+            );
+        }
+        return Ok(());
+    }
     if args.gateway {
-        let g = gateway::compare(&common.config, args.node_seconds)?;
+        let mut g = gateway::compare(&common.config, args.node_seconds)?;
+        g["opcua"] = opcua::measure(&common.config)?;
         if args.json {
             println!("{g}");
         } else {
@@ -123,6 +196,19 @@ pub fn run(common: &CommonArgs, args: &BenchArgs) -> Result<()> {
                 f(&l["no_clients"]),
                 f(&l["clients_32_every_10ms"]),
                 f(&l["ratio"])
+            );
+            for (key, n) in [("clients_1", 1), ("clients_20", 20)] {
+                let u = &g["opcua"][key];
+                println!(
+                    "OPC UA subscription, node publish → asyncua notification, {n} client(s) at 10 ms: p50 {:.0} µs p99 {:.0} µs; gateway CPU {:.1} %",
+                    f(&u["p50_us"]),
+                    f(&u["p99_us"]),
+                    f(&u["gateway_cpu_percent"])
+                );
+            }
+            println!(
+                "OPC UA gateway CPU with no client: {:.1} %",
+                f(&g["opcua"]["gateway_cpu_percent_idle"])
             );
         }
         return Ok(());
@@ -181,4 +267,48 @@ pub fn run(common: &CommonArgs, args: &BenchArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+fn print_hmi(h: &serde_json::Value) {
+    let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+    for time in ["realtime", "afap"] {
+        let m = &h[time];
+        println!(
+            "operator request round trip ({time}), p50/p99: request-response {:.1}/{:.1} µs, publish-subscribe {:.1}/{:.1} µs (×{:.2}/×{:.2}), {} each",
+            f(&m["request_response"]["p50"]),
+            f(&m["request_response"]["p99"]),
+            f(&m["pubsub"]["p50"]),
+            f(&m["pubsub"]["p99"]),
+            f(&m["p50_ratio_pubsub_to_rr"]),
+            f(&m["p99_ratio_pubsub_to_rr"]),
+            m["pubsub"]["samples"]
+        );
+    }
+}
+
+fn print_tunnel(t: &serde_json::Value) {
+    let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+    let l = &t["sample_latency_us"];
+    println!(
+        "sample A → B p50/p99: tunnel {:.0}/{:.0} µs, bare Zenoh pair {:.0}/{:.0} µs",
+        f(&l["tunnel_a_to_b"]["p50"]),
+        f(&l["tunnel_a_to_b"]["p99"]),
+        f(&l["bare_zenoh_pair"]["p50"]),
+        f(&l["bare_zenoh_pair"]["p99"])
+    );
+    let c = &t["command_to_effect_ticks"];
+    println!(
+        "command → effect p50/p99/max: from B {}/{}/{} ticks, on A {}/{}/{} ticks",
+        c["from_b_over_the_tunnel"]["p50"],
+        c["from_b_over_the_tunnel"]["p99"],
+        c["from_b_over_the_tunnel"]["max"],
+        c["on_a_locally"]["p50"],
+        c["on_a_locally"]["p99"],
+        c["on_a_locally"]["max"]
+    );
+    let s = &t["samples_lost"];
+    println!(
+        "samples lost over {} s at 1 kHz: tunnel {} (of {} received), bare Zenoh pair {}",
+        t["seconds"], s["tunnel"], s["tunnel_received"], s["bare_zenoh_pair"]
+    );
 }

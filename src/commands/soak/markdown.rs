@@ -6,15 +6,26 @@ use super::report::Report;
 impl Report {
     pub(super) fn markdown(&self) -> String {
         let mut s = format!(
-            "# Soak report: {}\n\n{} with controller `{:?}`, faults at `{}`, seed {}, watchdog {}.\n\n**Verdict: {}**\n\n",
+            "# Soak report: {}\n\n{} with controller {}, faults at `{}`, seed {}, watchdog {}.\n\n**Verdict: {}**\n\n",
             self.instance,
             figure(self.duration_s, "s"),
-            self.controller,
+            if self.attached {
+                "and node already running (attached: the soak started neither)".to_string()
+            } else {
+                format!("`{:?}`", self.controller)
+            },
             self.fault_rate,
             self.seed,
-            figure(self.watchdog_ms, "ms"),
-            if self.passed() { "PASS" } else { "FAIL" }
+            if self.attached { "the node's own".to_string() } else { figure(self.watchdog_ms, "ms") },
+            self.verdict()
         );
+        if let Some(t) = self.cut_short_at_s {
+            s += &format!(
+                "Cut short by {} at {t:.1} s of {}: the verdict is for the part that ran.\n\n",
+                self.cut_short_by.unwrap_or("a signal"),
+                figure(self.duration_s, "s")
+            );
+        }
         s += "| check | value | limit | verdict |\n|---|---|---|---|\n";
         for c in &self.checks {
             s += &format!(
@@ -26,18 +37,10 @@ impl Report {
                 c.note.as_ref().map_or(String::new(), |n| format!(" ({n})"))
             );
         }
-        if let Some(b) = &self.baseline {
-            s += &format!(
-                "\nBaseline, a bare clock_nanosleep loop in this run (FIFO {}): lateness p50 {:.1} µs, p99 {:.1} µs, p99.9 {:.1} µs, max {:.1} µs, {} of {} wake-ups later than a tick.\n",
-                if b.fifo_granted { "granted" } else { "refused" },
-                b.p50_ns as f64 / 1e3,
-                b.p99_ns as f64 / 1e3,
-                b.p99_9_ns as f64 / 1e3,
-                b.max_ns as f64 / 1e3,
-                b.misses,
-                b.ticks
-            );
+        for why in &self.skipped {
+            s += &format!("\nNot checked: {why}.\n");
         }
+        s += &self.baseline_markdown();
         let n = &self.node_report;
         let num = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
         let us = |v: &serde_json::Value| figure(num(v) / 1e3, "µs");
@@ -56,6 +59,7 @@ impl Report {
             "\nSamples: {} received of {} expected, {} lost in gaps.\n",
             self.samples_received, self.samples_expected, self.sample_gaps
         );
+        s += &self.window_markdown();
         s += "\n## Faults injected\n\n| t [s] | fault | for [s] | verdict |\n|---|---|---|---|\n";
         for i in &self.injections {
             s += &format!(
@@ -74,7 +78,7 @@ impl Report {
         for t in &self.trips {
             s += &format!("| {} | {} | {} | {:.4} |\n", t.tick, t.drive, t.kind, t.value);
         }
-        s += "\n![samples](samples.png)\n\n![loop health](loop-health.png)\n\n![resources](resources.png)\n";
+        s += "\n![samples](samples.png)\n\n![loop health](loop-health.png)\n\n![misses](misses.png)\n\n![resources](resources.png)\n";
         s
     }
 }

@@ -2,25 +2,39 @@
 //! supervised for a long run, then a report with plots and a verdict against thresholds.
 //!
 //! The supervisor runs on tokio: it waits on its children (an unexpected exit fails the soak at
-//! once), samples their RSS and open files every second, snapshots loop health every 10 s,
-//! injects faults at random (a Poisson process from `--seed`) through `scraper-hmi` processes,
-//! recovers the conveyor after trips, and checks the e-stop and watchdog reaction times.
+//! once), samples their RSS and open files every second, has the watcher snapshot loop health
+//! beside a bare loop run in the same window on the other core ([`bare`]) every second (every
+//! 10 s from an hour on), injects faults at random (a Poisson process from `--seed`) through `scraper-hmi`
+//! processes, recovers the conveyor after trips, checks the e-stop and watchdog reaction times,
+//! and shows its progress ([`progress`]). Ctrl-C ends it early with the report of the part that
+//! ran; `--attach` soaks a rig that runs already ([`attach`]).
 
+mod attach;
+mod bare;
 pub(crate) mod baseline;
+mod checks;
+mod detector;
+mod faults;
 mod markdown;
 mod plots;
 mod procs;
+mod progress;
 mod report;
+mod resources;
+mod rig;
+mod stalls;
+mod steal;
+mod timing;
 mod watch;
+mod window;
 
 use crate::common::CommonArgs;
 use anyhow::{Context, Result, bail};
-use bus::client::Bus;
-use bus::wire::HmiRequest;
+use checks::{estop_check, recover, watchdog_check};
 use clap::{Args, ValueEnum};
-use procs::Proc;
-use rand::{RngExt, SeedableRng};
-use report::{Check, HealthPoint, Injection, Report, ResourcePoint};
+use rand::SeedableRng;
+use report::{Report, ResourcePoint};
+use rig::Rig;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -48,9 +62,21 @@ pub struct SoakArgs {
     /// The node's controller watchdog.
     #[arg(long, default_value = "100ms")]
     pub watchdog: String,
-    /// Print the report as JSON too.
+    /// Print the report as JSON too (stdout), and off a terminal the progress lines as JSON
+    /// lines (stderr).
     #[arg(long)]
     pub json: bool,
+    /// Soak the node and controller already running on this instance (a PLC through the Modbus
+    /// gateway, say) instead of starting them.
+    #[arg(long, value_name = "INSTANCE", conflicts_with_all = ["instance", "controller", "watchdog"])]
+    pub attach: Option<String>,
+    /// Off a terminal, a progress line on stderr this often (`10s`, `5min`).
+    #[arg(long, default_value = "60s")]
+    pub progress_every: String,
+    /// A fault detector to run (`sh -c CMD`, `{instance}` replaced), scored live against
+    /// `truth`; the node records the session to session.rec in the report directory.
+    #[arg(long, value_name = "CMD")]
+    pub detector: Option<String>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, serde::Serialize)]
@@ -62,24 +88,13 @@ pub enum ControllerArg {
     None,
 }
 
-/// `N/min` → faults per second.
-fn parse_rate(s: &str) -> Result<f64> {
-    let bad = || anyhow::anyhow!("--fault-rate `{s}`: expected N/s, N/min or N/h (e.g. 1/min), or 0");
-    if s.trim() == "0" {
-        return Ok(0.0);
-    }
-    let (n, unit) = s.split_once('/').ok_or_else(bad)?;
-    let n: f64 = n.trim().parse().map_err(|_| bad())?;
-    let per = match unit.trim() {
-        "s" => 1.0,
-        "min" | "m" => 60.0,
-        "h" => 3600.0,
-        _ => return Err(bad()),
-    };
-    if !n.is_finite() || !(0.0..=10.0 * per).contains(&n) {
-        return Err(bad());
-    }
-    Ok(n / per)
+/// The SCHED_FIFO priority of the node's loop (`scraper-sim run --priority`'s default), and so
+/// of the bare loop beside it.
+const NODE_FIFO_PRIORITY: i32 = 80;
+
+/// Health snapshots every second for runs under an hour, every 10 s from an hour on.
+pub(crate) fn health_every(duration_ns: u64) -> Duration {
+    if duration_ns < 3_600_000_000_000 { Duration::from_secs(1) } else { Duration::from_secs(10) }
 }
 
 pub fn run(common: &CommonArgs, args: &SoakArgs) -> Result<()> {
@@ -93,93 +108,38 @@ pub fn run(common: &CommonArgs, args: &SoakArgs) -> Result<()> {
     }
     let watchdog_ns = sim_core::grammar::parse_duration_ns(&args.watchdog)
         .map_err(|e| anyhow::anyhow!("--watchdog: {e}"))?;
-    let rate = parse_rate(&args.fault_rate)?;
+    let every_ns = sim_core::grammar::parse_duration_ns(&args.progress_every)
+        .map_err(|e| anyhow::anyhow!("--progress-every: {e}"))?;
+    anyhow::ensure!(every_ns >= 1_000_000_000, "--progress-every {}: at least 1s", args.progress_every);
+    let rate = faults::parse_rate(&args.fault_rate)?;
     let params = common.params()?;
     std::fs::create_dir_all(&args.report)
         .with_context(|| format!("cannot create {}", args.report.display()))?;
     let rt = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
-    let report = rt.block_on(supervise(common, args, &params, duration_ns, watchdog_ns, rate))?;
+    let every = Duration::from_nanos(every_ns);
+    let report = rt.block_on(supervise(common, args, &params, duration_ns, watchdog_ns, rate, every))?;
     report.write(&args.report)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report.json())?);
     }
     println!("{}", report.summary());
+    if let Some(d) = &report.detector {
+        println!("{}", detector::summary(d));
+    }
     if !report.passed() {
         bail!("soak failed: {}", report.failures().join("; "));
+    }
+    if let Some(t) = report.cut_short_at_s {
+        return Err(crate::common::Interrupted(format!(
+            "soak cut short after {t:.1} s: the part that ran passed (report in {})",
+            args.report.display()
+        ))
+        .into());
     }
     Ok(())
 }
 
-/// Everything the supervisor needs to start and restart its children.
-struct Plan {
-    instance: String,
-    dir: PathBuf,
-    controller: ControllerArg,
-    hmi: PathBuf,
-    /// The gateway's port with `--controller modbus`.
-    modbus_port: Option<u16>,
-}
-
-impl Plan {
-    fn spawn_controller(&self) -> Result<Option<Proc>> {
-        let args = vec!["--instance".to_string(), self.instance.clone()];
-        Ok(match self.controller {
-            ControllerArg::None => None,
-            ControllerArg::Rust => {
-                Some(Proc::spawn("controller", &procs::sibling("scraper-ctl")?, &args, &self.dir)?)
-            }
-            ControllerArg::Python => {
-                let py = PathBuf::from(".venv/bin/python");
-                anyhow::ensure!(py.exists(), ".venv/bin/python not found: run scripts/setup-python.sh first");
-                let mut a = vec!["examples/python/controller.py".to_string()];
-                a.extend(args);
-                Some(Proc::spawn("controller", &py, &a, &self.dir)?)
-            }
-            ControllerArg::Modbus => {
-                let py = PathBuf::from(".venv/bin/python");
-                anyhow::ensure!(py.exists(), ".venv/bin/python not found: run scripts/setup-python.sh first");
-                let port = self.modbus_port.context("the gateway's port")?;
-                let a = vec!["examples/plc/scan_loop.py".to_string(), "--port".into(), port.to_string()];
-                Some(Proc::spawn("controller", &py, &a, &self.dir)?)
-            }
-        })
-    }
-
-    /// With `--controller modbus`: `scraper-sim gateway modbus` on a free loopback port, once
-    /// it prints the address it listens on.
-    async fn spawn_gateway(&mut self, watchdog: &str) -> Result<Option<Proc>> {
-        if self.controller != ControllerArg::Modbus {
-            return Ok(None);
-        }
-        let args: Vec<String> = [
-            "gateway",
-            "modbus",
-            "--instance",
-            &self.instance,
-            "--listen",
-            "127.0.0.1:0",
-            "--watchdog",
-            watchdog,
-        ]
-        .map(String::from)
-        .to_vec();
-        let mut gw = Proc::spawn("gateway", &std::env::current_exe()?, &args, &self.dir)?;
-        let t0 = Instant::now();
-        loop {
-            let out = std::fs::read_to_string(&gw.stdout).unwrap_or_default();
-            if let Some(a) = out.split_whitespace().find_map(|w| w.parse::<std::net::SocketAddr>().ok()) {
-                self.modbus_port = Some(a.port());
-                return Ok(Some(gw));
-            }
-            if let Ok(Some(s)) = gw.child.try_wait() {
-                bail!("the gateway exited at start ({s}): {}", gw.stderr_text().trim());
-            }
-            anyhow::ensure!(t0.elapsed() < Duration::from_secs(30), "the gateway did not come up in 30 s");
-            tokio::time::sleep(Duration::from_millis(20)).await;
-        }
-    }
-}
-
+#[allow(clippy::too_many_arguments)]
 async fn supervise(
     common: &CommonArgs,
     args: &SoakArgs,
@@ -187,98 +147,79 @@ async fn supervise(
     duration_ns: u64,
     watchdog_ns: u64,
     rate: f64,
+    every: Duration,
 ) -> Result<Report> {
-    let tick_ns = params.tick_ns();
-    let instance = args.instance.clone().unwrap_or_else(|| format!("soak-{}", std::process::id()));
-    let mut plan = Plan {
-        instance: instance.clone(),
-        dir: args.report.clone(),
-        controller: args.controller,
-        hmi: procs::sibling("scraper-hmi")?,
-        modbus_port: None,
+    // Ctrl-C and SIGTERM end the soak early, from now on (the children have groups of their own).
+    let mut interrupt = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::interrupt())?;
+    let mut terminate = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())?;
+    let (mut rig, tick_ns) = match &args.attach {
+        Some(instance) => attach::attach(instance, &args.report).await?,
+        None => {
+            let instance = args.instance.clone().unwrap_or_else(|| format!("soak-{}", std::process::id()));
+            (Rig::start(common, args, &instance).await?, params.tick_ns())
+        }
     };
+    let instance = rig.plan.instance.clone();
     let mut report = Report::new(args, &instance, duration_ns, watchdog_ns, tick_ns);
-
-    // The bare loop first, on a quiet machine, as the yardstick of the node's loop.
-    report.baseline = Some(tokio::task::spawn_blocking(move || baseline::measure(5_000, tick_ns)).await?);
-
-    let mut node_args = vec![
-        "run".to_string(),
-        "--instance".into(),
-        instance.clone(),
-        "--seed".into(),
-        args.seed.to_string(),
-        "--watchdog".into(),
-        args.watchdog.clone(),
-        "--json".into(),
-        "--config".into(),
-        common.config.display().to_string(),
-    ];
-    for o in &common.overrides {
-        node_args.extend(["--set".to_string(), o.clone()]);
-    }
-    if args.controller != ControllerArg::None {
-        node_args.extend(["--control".to_string(), "remote".into()]);
-    }
-    let mut node = Proc::spawn("node", &std::env::current_exe()?, &node_args, &args.report)?;
-    let bus = wait_for_node(&instance, &mut node).await?;
     let mut watcher = watch::Watcher::start(&instance, tick_ns)?;
-    let mut gateway = plan.spawn_gateway(&args.watchdog).await?;
-    let mut controller = plan.spawn_controller()?;
-    let mut hmi = bus.hmi()?;
+    rig.spawn_controller()?;
+    let mut live = match &args.detector {
+        Some(cmd) => Some(detector::start(&instance, cmd, &args.report)?),
+        None => None,
+    };
+    let mut hmi = rig.bus.hmi()?;
+    let status = || watcher.seen.lock().expect("watch lock").status;
     // In remote control the watchdog trips the drives until the controller first speaks: wait
-    // for it, then reset and start like an operator would.
+    // for it, then reset and start like an operator would (an attached rig only if it stands).
     let t_wait = Instant::now();
-    while args.controller != ControllerArg::None
-        && watcher.seen.lock().expect("watch lock").status.is_none_or(|s| s.controller_alive != 1)
-    {
+    while rig.plan.controller != ControllerArg::None && status().is_none_or(|s| s.controller_alive != 1) {
         anyhow::ensure!(t_wait.elapsed() < Duration::from_secs(60), "the controller never came alive");
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
-    recover(&mut hmi, &watcher).await;
+    let running = sim_core::switchgear::RunState::Running.code();
+    if !rig.plan.attached || status().is_none_or(|s| s.run_state != running) {
+        recover(&mut hmi, &watcher).await;
+    }
+    // The bare loop beside the node for the whole soak, at its priority (known from its status).
+    while status().is_none() {
+        anyhow::ensure!(t_wait.elapsed() < Duration::from_secs(70), "the node published no status");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    let fifo = status().is_some_and(|s| s.health.fifo_granted == 1);
+    let node_cpu = steal::node_cpu();
+    let bare_cpu = bare::other_cpu(node_cpu);
+    let bare = bare::BareLoop::start(tick_ns, bare_cpu, fifo.then_some(NODE_FIFO_PRIORITY));
 
     let t0 = Instant::now();
+    let t0_ns = bus::rt::monotonic_ns();
+    let cpus = node_cpu.map(|n| [n, bare_cpu.unwrap_or(n)]).unwrap_or_default();
+    watcher.snapshot_every(t0, health_every(duration_ns), bare.probe(), cpus);
     let total = Duration::from_nanos(duration_ns);
+    let mut progress = progress::Progress::new(total, every, args.json);
     let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(args.seed ^ 0x5eed_f417);
-    let mut next_fault = next_after(&mut rng, rate, Duration::ZERO);
+    let mut next_fault = faults::next_after(&mut rng, rate, Duration::ZERO);
     let (estop_at, watchdog_at) = (total.mul_f64(0.4), total.mul_f64(0.7));
-    let (mut estop_done, mut watchdog_done) = (false, args.controller == ControllerArg::None);
+    let (mut estop_done, mut watchdog_done) = (false, rig.plan.controller == ControllerArg::None);
     let mut second = tokio::time::interval(Duration::from_secs(1));
     let mut tripped_since: Option<Instant> = None;
-    let mut last_health = Duration::ZERO;
     loop {
         tokio::select! {
-            r = node.child.wait() => bail!("the node exited during the soak ({:?}): {}", r.ok(), node.stderr_text().lines().last().unwrap_or("")),
-            r = async { match controller.as_mut() { Some(c) => c.child.wait().await, None => std::future::pending().await } } => {
-                bail!("the controller exited during the soak ({:?}): {}", r.ok(), controller.as_ref().map(|c| c.stderr_text()).unwrap_or_default().lines().last().unwrap_or(""))
-            }
-            r = async { match gateway.as_mut() { Some(g) => g.child.wait().await, None => std::future::pending().await } } => {
-                bail!("the gateway exited during the soak ({:?}): {}", r.ok(), gateway.as_ref().map(|g| g.stderr_text()).unwrap_or_default().lines().last().unwrap_or(""))
-            }
+            m = rig.exited() => bail!("{m}"),
+            _ = interrupt.recv() => report.cut_short(t0.elapsed(), "Ctrl-C (SIGINT)"),
+            _ = terminate.recv() => report.cut_short(t0.elapsed(), "SIGTERM"),
             _ = second.tick() => {}
         }
         let elapsed = t0.elapsed();
         let t_s = elapsed.as_secs_f64();
-        for (name, pid) in [
-            ("node", Some(node.pid)),
-            ("controller", controller.as_ref().map(|c| c.pid)),
-            ("gateway", gateway.as_ref().map(|g| g.pid)),
-            ("soak", Some(std::process::id())),
-        ] {
+        for (name, pid) in rig.pids() {
             if let Some((rss_kib, fds)) = pid.and_then(procs::resources) {
                 report.resources.push(ResourcePoint { t_s, process: name, rss_kib, fds });
             }
         }
         let status = watcher.seen.lock().expect("watch lock").status;
-        // Every 10 s and at the end, from the first status that has measured a tick on.
-        let due = report.health.is_empty() || elapsed >= last_health + Duration::from_secs(10);
-        if (due || elapsed >= total)
-            && let Some(p) = status.and_then(|s| HealthPoint::of(t_s, &s))
-        {
-            report.health.push(p);
-            last_health = elapsed;
-        }
-        if elapsed >= total {
+        let end = elapsed >= total || report.cut_short_at_s.is_some();
+        progress.update(&progress::Figures::of("running", elapsed, total, &watcher, &report));
+        if end {
             break;
         }
         if !estop_done && elapsed >= estop_at {
@@ -289,10 +230,10 @@ async fn supervise(
         }
         if !watchdog_done && elapsed >= watchdog_at {
             watchdog_done = true;
-            if let Some(mut c) = controller.take() {
+            if let Some(mut c) = rig.controller.take() {
                 report.checks.push(watchdog_check(&mut c, &watcher, tick_ns, watchdog_ns).await);
             }
-            controller = plan.spawn_controller()?;
+            rig.spawn_controller()?;
             let t_wait = Instant::now();
             while watcher.seen.lock().expect("watch lock").status.is_none_or(|s| s.controller_alive != 1)
                 && t_wait.elapsed() < Duration::from_secs(30)
@@ -303,8 +244,8 @@ async fn supervise(
             continue;
         }
         if elapsed >= next_fault {
-            report.injections.push(inject(&plan, &mut rng, t_s).await);
-            next_fault = next_after(&mut rng, rate, elapsed);
+            report.injections.push(faults::inject(&rig.plan, &mut rng, t_s).await);
+            next_fault = faults::next_after(&mut rng, rate, elapsed);
         }
         // Trips from injected faults: clear the latches once their causes are gone, and restart.
         let tripped = status.is_some_and(|s| s.run_state == sim_core::switchgear::RunState::Tripped.code());
@@ -318,168 +259,28 @@ async fn supervise(
             _ => {}
         }
     }
-    watcher.stop();
-    if let Some(c) = controller.as_mut() {
-        c.stop(Duration::from_secs(5)).await;
-    }
-    if let Some(g) = gateway.as_mut() {
-        g.stop(Duration::from_secs(5)).await;
-    }
-    node.stop(Duration::from_secs(10)).await;
-    let seen = watcher.seen.lock().expect("watch lock");
-    report.finish(&seen, std::fs::read_to_string(&node.stdout).unwrap_or_default());
-    Ok(report)
-}
-
-fn next_after(rng: &mut rand::rngs::ChaCha8Rng, rate: f64, now: Duration) -> Duration {
-    if rate <= 0.0 {
-        return Duration::MAX;
-    }
-    let u: f64 = rng.random::<f64>().max(1e-12);
-    now + Duration::from_secs_f64(-libm::log(u) / rate)
-}
-
-async fn wait_for_node(instance: &str, node: &mut Proc) -> Result<Bus> {
-    let t0 = Instant::now();
-    loop {
-        if let Ok(bus) = Bus::open(instance)
-            && bus.ticks().is_ok()
-            && bus.hmi().is_ok()
+    if report.cut_short_at_s.is_some() {
+        for (done, what) in
+            [(estop_done, "e-stop check (due at 40 %)"), (watchdog_done, "watchdog check (due at 70 %)")]
         {
-            return Ok(bus);
-        }
-        if let Ok(Some(s)) = node.child.try_wait() {
-            bail!("the node exited at start ({s}): {}", node.stderr_text().trim());
-        }
-        anyhow::ensure!(t0.elapsed() < Duration::from_secs(60), "the node did not come up in 60 s");
-        tokio::time::sleep(Duration::from_millis(50)).await;
-    }
-}
-
-fn request(hmi: &mut bus::client::HmiClient, req: HmiRequest, what: &str) -> Result<u64> {
-    let r = hmi.request(req, Duration::from_secs(2)).with_context(|| what.to_string())?;
-    anyhow::ensure!(r.accepted == 1, "{what} refused: {}", r.reason_text());
-    Ok(r.tick)
-}
-
-/// Reset (retried while a cause persists), wait for the chain to stand still (reclosing onto
-/// spinning motors trips the short-circuit relay, as on a real face), and start again.
-async fn recover(hmi: &mut bus::client::HmiClient, w: &watch::Watcher) {
-    for _ in 0..40 {
-        if request(hmi, HmiRequest::reset(), "reset").is_ok() {
-            break;
-        }
-        tokio::time::sleep(Duration::from_millis(500)).await;
-    }
-    let stopped = sim_core::switchgear::RunState::Stopped.code();
-    for _ in 0..400 {
-        if w.seen.lock().expect("watch lock").status.is_some_and(|s| s.run_state == stopped) {
-            break;
-        }
-        tokio::time::sleep(Duration::from_millis(50)).await;
-    }
-    let _ = request(hmi, HmiRequest::start(), "start");
-}
-
-/// E-stop: every drive must have opened on the tick of effect (limit: 1 tick).
-async fn estop_check(hmi: &mut bus::client::HmiClient, w: &watch::Watcher, tick_ns: u64) -> Result<Check> {
-    let tick = request(hmi, HmiRequest::estop(), "estop")?;
-    let t0 = Instant::now();
-    loop {
-        if let Some(s) = w.seen.lock().expect("watch lock").status
-            && s.tick >= tick
-        {
-            let opened = s.drives.iter().all(|d| d.contactor == 0);
-            let trip = s.drives.iter().map(|d| d.trip_tick).max().unwrap_or(u64::MAX);
-            let ticks = trip.saturating_sub(tick);
-            return Ok(Check::new(
-                "e-stop effective",
-                ticks as f64,
-                1.0,
-                "ticks",
-                opened && ticks <= 1,
-                tick_ns,
-            ));
-        }
-        if t0.elapsed() > Duration::from_secs(5) {
-            return Ok(Check::new("e-stop effective", f64::INFINITY, 1.0, "ticks", false, tick_ns));
-        }
-        tokio::time::sleep(Duration::from_millis(5)).await;
-    }
-}
-
-/// Kills the controller; the drives must trip on the watchdog within its time + 1 tick of the
-/// last command the node latched.
-async fn watchdog_check(c: &mut Proc, w: &watch::Watcher, tick_ns: u64, watchdog_ns: u64) -> Check {
-    let limit_ms = (watchdog_ns + tick_ns) as f64 / 1e6;
-    // Only trips after the kill count (the start-up before the controller spoke may have one).
-    let before = w.seen.lock().expect("watch lock").trips.len();
-    c.kill().await;
-    let t0 = Instant::now();
-    while t0.elapsed() < Duration::from_secs(5) {
-        {
-            let seen = w.seen.lock().expect("watch lock");
-            let trip = seen.trips[before.min(seen.trips.len())..].iter().find(|t| t.kind == "watchdog");
-            if let (Some(trip), Some(hb)) = (trip, seen.heartbeat_tick) {
-                let ms = trip.tick.saturating_sub(hb) as f64 * tick_ns as f64 / 1e6;
-                return Check::new(
-                    "watchdog trip after the last command",
-                    ms,
-                    limit_ms,
-                    "ms",
-                    ms <= limit_ms,
-                    tick_ns,
-                );
+            if !done {
+                report.skipped.push(format!("{what} not reached: the soak was cut short"));
             }
         }
-        tokio::time::sleep(Duration::from_millis(5)).await;
     }
-    Check::new("watchdog trip after the last command", f64::INFINITY, limit_ms, "ms", false, tick_ns)
-}
-
-/// One random fault through a `scraper-hmi` process (a peer like any operator's).
-async fn inject(plan: &Plan, rng: &mut rand::rngs::ChaCha8Rng, t_s: f64) -> Injection {
-    const FAULTS: [&str; 7] = ["U1", "U2", "U3", "U4", "U5", "U6", "PL"];
-    let id = FAULTS[rng.random_range(0..FAULTS.len())];
-    let for_s = rng.random_range(2.0..8.0f64);
-    let out = tokio::process::Command::new(&plan.hmi)
-        .args([
-            "--instance",
-            &plan.instance,
-            "--json",
-            "fault",
-            "inject",
-            id,
-            "--for",
-            &format!("{for_s:.1}s"),
-        ])
-        .output()
-        .await;
-    let (accepted, tick, detail) = match out {
-        Ok(o) => {
-            let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap_or_default();
-            (
-                v["accepted"] == true,
-                v["tick"].as_u64(),
-                v["reason"].as_str().or(v["error"].as_str()).map(str::to_string),
-            )
+    let state = if report.cut_short_at_s.is_some() { "cut short" } else { "done" };
+    progress.finish(&progress::Figures::of(state, t0.elapsed().min(total), total, &watcher, &report));
+    watcher.seen.lock().expect("watch lock").snapshot();
+    watcher.stop();
+    let bare = bare.stop();
+    let node_stdout = rig.stop().await;
+    if let Some(mut l) = live.take() {
+        if let Some(d) = l.detector.as_mut() {
+            d.stop(Duration::from_secs(5)).await;
         }
-        Err(e) => (false, None, Some(e.to_string())),
-    };
-    Injection { t_s, id, for_s, accepted, tick, detail }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::parse_rate;
-
-    #[test]
-    fn fault_rates() {
-        assert_eq!(parse_rate("1/min").unwrap(), 1.0 / 60.0);
-        assert_eq!(parse_rate("6/h").unwrap(), 6.0 / 3600.0);
-        assert_eq!(parse_rate("0").unwrap(), 0.0);
-        assert!(parse_rate("fast").is_err());
-        assert!(parse_rate("1/week").is_err());
-        assert!(parse_rate("nan/s").is_err());
+        report.detector = Some(l.finish(args.detector.as_deref().unwrap_or(""), tick_ns)?);
     }
+    let seen = watcher.seen.lock().expect("watch lock");
+    report.finish(&seen, node_stdout, Some(bare), t0_ns);
+    Ok(report)
 }

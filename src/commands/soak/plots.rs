@@ -1,6 +1,8 @@
-//! The soak's PNG plots: samples per second, loop health and resources over the run. Every point
-//! drawn was measured: no origin is made up, and a second of sim time the subscriber saw only part
-//! of (the first and the last) is left out rather than drawn as a drop.
+//! The soak's PNG plots: samples per second, loop health of the node beside the same-window bare
+//! loop, their deadline misses, and resources over the run. Every point drawn was measured: no
+//! origin is made up (the time axis starts at the first measurement), and a second of sim time
+//! the subscriber saw only part of (the first and the last) is left out rather than drawn as a
+//! drop.
 
 use super::report::{HealthPoint, Report};
 use anyhow::Result;
@@ -31,23 +33,48 @@ fn complete_seconds(r: &Report) -> Vec<(f64, f64)> {
     (from..to.min(r.per_second_received.len())).map(|i| (i as f64, r.per_second_received[i] as f64)).collect()
 }
 
-/// Cumulative loop-health percentiles at each snapshot (µs).
+/// Cumulative loop-health percentiles at each snapshot (µs), the node's beside the bare loop's.
 pub fn health(r: &Report, path: &Path) -> Result<()> {
     let us = |f: &dyn Fn(&HealthPoint) -> u64| -> Vec<(f64, f64)> {
         r.health.iter().map(|h| (h.t_s, f(h) as f64 / 1e3)).collect()
     };
+    let bare = |q: usize| -> Vec<(f64, f64)> {
+        r.health.iter().filter_map(|h| h.bare.map(|b| (h.t_s, b.lateness_ns[q] as f64 / 1e3))).collect()
+    };
     // The maximum (VM spikes of milliseconds) is in the report; it would flatten the rest here.
     line_chart(
         path,
-        "loop health (cumulative percentiles), snapshots every 10 s",
+        &format!(
+            "loop health (cumulative percentiles), node and bare loop, snapshots every {}",
+            super::markdown::figure(r.health_every_s, "s")
+        ),
         "wall time [s]",
         "µs",
         &[
-            ("lateness p50", us(&|h| h.lateness_ns[P50]), BLUE),
-            ("lateness p99", us(&|h| h.lateness_ns[P99]), RED),
-            ("compute p99", us(&|h| h.compute_ns[P99]), GREEN),
-            ("cycle p99 − tick", us(&|h| h.cycle_ns[P99].saturating_sub(r.tick_ns)), MAGENTA),
+            ("node lateness p50", us(&|h| h.lateness_ns[P50]), BLUE),
+            ("node lateness p99", us(&|h| h.lateness_ns[P99]), RED),
+            ("bare loop lateness p50", bare(P50), CYAN),
+            ("bare loop lateness p99", bare(P99), RGBColor(255, 140, 0)),
+            ("node compute p99", us(&|h| h.compute_ns[P99]), GREEN),
+            ("node cycle p99 − tick", us(&|h| h.cycle_ns[P99].saturating_sub(r.tick_ns)), MAGENTA),
         ],
+    )
+}
+
+/// Deadlines missed between two snapshots, by the node and by the bare loop.
+pub fn misses(r: &Report, path: &Path) -> Result<()> {
+    let per = |f: &dyn Fn(&HealthPoint) -> Option<u64>| -> Vec<(f64, f64)> {
+        r.health
+            .windows(2)
+            .filter_map(|w| Some((w[1].t_s, f(&w[1])?.saturating_sub(f(&w[0])?) as f64)))
+            .collect()
+    };
+    line_chart(
+        path,
+        "deadlines missed since the snapshot before: node and bare loop",
+        "wall time [s]",
+        "misses",
+        &[("node", per(&|h| Some(h.misses)), RED), ("bare loop", per(&|h| h.bare.map(|b| b.misses)), BLUE)],
     )
 }
 
@@ -85,20 +112,26 @@ fn line_chart(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[
     let root = BitMapBackend::new(path, (1000, 600)).into_drawing_area();
     root.fill(&WHITE)?;
     let all = series.iter().flat_map(|s| s.1.iter());
-    let (mut x1, mut y0, mut y1) = (1.0f64, 0.0f64, 1.0f64);
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64, 1.0f64);
     for (x, y) in all {
         if x.is_finite() && y.is_finite() {
+            x0 = x0.min(*x);
             x1 = x1.max(*x);
             y0 = y0.min(*y);
             y1 = y1.max(*y);
         }
     }
+    if !x0.is_finite() {
+        (x0, x1) = (0.0, 1.0);
+    }
+    // A single point (or none) still gets a second of axis.
+    x1 = x1.max(x0 + 1.0);
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 22))
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(70)
-        .build_cartesian_2d(0.0..x1 * 1.02, y0..(y1 * 1.1 + 1e-9))?;
+        .build_cartesian_2d(x0..x1 + (x1 - x0) * 0.02, y0..(y1 * 1.1 + 1e-9))?;
     chart.configure_mesh().x_desc(x_label).y_desc(y_label).draw()?;
     for (name, pts, colour) in series {
         let c = *colour;

@@ -22,6 +22,9 @@ impl Proc {
             .stdout(std::fs::File::create(&stdout)?)
             .stderr(std::fs::File::create(&stderr)?)
             .kill_on_drop(true)
+            // A group of its own: a terminal's Ctrl-C reaches the soak, which then stops its
+            // children in order and writes the report, not the children behind its back.
+            .process_group(0)
             .spawn()
             .with_context(|| format!("cannot start {name} ({})", program.display()))?;
         let pid = child.id().unwrap_or(0);

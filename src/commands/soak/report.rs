@@ -2,23 +2,17 @@
 //! keeps every figure machine-precise; report.md (see [`super::markdown`]) and the summary round
 //! each to a precision a person reads, with its unit.
 
+use super::bare::{BareEnd, BareHealth};
 use super::baseline::Baseline;
 use super::markdown::figure;
 use super::plots;
+use super::stalls::{self, Stall};
 use super::watch::{Seen, SeenTrip};
 use super::{ControllerArg, SoakArgs};
 use anyhow::{Context, Result};
 use bus::wire::Status;
 use serde::Serialize;
 use std::path::Path;
-
-/// How long a restarted controller is given to start up before its resources are judged (s).
-const CONTROLLER_SETTLE_S: f64 = 5.0;
-/// RSS growth allowed after warm-up (KiB).
-pub const RSS_GROWTH_LIMIT_KIB: u64 = 1024;
-/// With FIFO at 1 kHz: misses allowed, and the p99 lateness limit.
-pub const MISS_LIMIT: f64 = 0.001;
-pub const P99_LIMIT_NS: u64 = 50_000;
 
 #[derive(Debug, Clone, Serialize)]
 pub struct ResourcePoint {
@@ -37,6 +31,10 @@ pub struct HealthPoint {
     pub compute_ns: [u64; 4],
     pub cycle_ns: [u64; 4],
     pub misses: u64,
+    /// The same-window bare loop's cumulative figures at the same moment.
+    pub bare: Option<BareHealth>,
+    /// Steal time since the soak's start on [the node's cpu, the bare loop's cpu], ms.
+    pub steal_ms: Option<[f64; 2]>,
 }
 
 impl HealthPoint {
@@ -54,6 +52,8 @@ impl HealthPoint {
             compute_ns: h.compute_ns,
             cycle_ns: h.cycle_ns,
             misses: h.misses,
+            bare: None,
+            steal_ms: None,
         })
     }
 }
@@ -106,7 +106,25 @@ pub struct Report {
     pub duration_s: f64,
     pub watchdog_ms: f64,
     pub tick_ns: u64,
+    /// Attached to a rig the soak did not start (`--attach`).
+    pub attached: bool,
+    /// Seconds into the soak at which Ctrl-C (or SIGTERM) ended it; the verdict is then for
+    /// the part that ran.
+    pub cut_short_at_s: Option<f64>,
+    /// What cut it short: `Ctrl-C (SIGINT)` or `SIGTERM`.
+    pub cut_short_by: Option<&'static str>,
+    /// Checks not made, and why.
+    pub skipped: Vec<String>,
+    /// Health snapshot interval, s.
+    pub health_every_s: f64,
+    /// The bare loop's whole-window figures (run beside the node for the whole soak).
     pub baseline: Option<Baseline>,
+    /// Where the bare loop ran: its CPU and SCHED_FIFO priority (none = SCHED_OTHER).
+    pub baseline_cpu: Option<usize>,
+    pub baseline_fifo_priority: Option<i32>,
+    pub baseline_longest_miss_run: u64,
+    /// Wake-up gaps of more than 10 ms beyond a tick, of either loop.
+    pub stalls: Vec<Stall>,
     pub samples_received: u64,
     pub samples_expected: u64,
     pub sample_gaps: u64,
@@ -123,6 +141,8 @@ pub struct Report {
     pub trips: Vec<SeenTrip>,
     pub checks: Vec<Check>,
     pub node_report: serde_json::Value,
+    /// With `--detector`: the detector's live figures ([`super::detector`]).
+    pub detector: Option<super::detector::LiveFigures>,
 }
 
 impl Report {
@@ -135,7 +155,16 @@ impl Report {
             duration_s: duration_ns as f64 / 1e9,
             watchdog_ms: watchdog_ns as f64 / 1e6,
             tick_ns,
+            attached: args.attach.is_some(),
+            cut_short_at_s: None,
+            cut_short_by: None,
+            skipped: vec![],
+            health_every_s: super::health_every(duration_ns).as_secs_f64(),
             baseline: None,
+            baseline_cpu: None,
+            baseline_fifo_priority: None,
+            baseline_longest_miss_run: 0,
+            stalls: vec![],
             samples_received: 0,
             samples_expected: 0,
             sample_gaps: 0,
@@ -147,13 +176,21 @@ impl Report {
             health: vec![],
             injections: vec![],
             trips: vec![],
+            detector: None,
             checks: vec![],
             node_report: serde_json::Value::Null,
         }
     }
 
     /// Closes the books: sample counts, resource growth and loop timing become checks.
-    pub fn finish(&mut self, seen: &Seen, node_stdout: String) {
+    pub fn finish(&mut self, seen: &Seen, node_stdout: String, bare: Option<BareEnd>, t0_ns: u64) {
+        self.stalls = stalls::named(&seen.node_gaps, bare.as_ref().map(|b| &b.gaps[..]), self.tick_ns, t0_ns);
+        if let Some(b) = bare {
+            self.baseline = Some(b.summary);
+            self.baseline_cpu = b.cpu;
+            self.baseline_fifo_priority = b.fifo_priority;
+            self.baseline_longest_miss_run = b.longest_miss_run;
+        }
         self.samples_received = seen.samples;
         self.samples_expected = seen.first_tick.map_or(0, |f| seen.last_tick - f + 1);
         self.sample_gaps = seen.gaps;
@@ -162,7 +199,12 @@ impl Report {
         self.last_sample_tick = seen.last_tick;
         self.per_second_received = seen.per_second.clone();
         self.trips = seen.trips.clone();
-        self.node_report = serde_json::from_str(node_stdout.trim()).unwrap_or(serde_json::Value::Null);
+        self.health = seen.health.clone();
+        stalls::add_steal(&mut self.stalls, &self.health);
+        self.node_report = match (&seen.status, self.attached) {
+            (Some(s), true) => super::attach::status_report(s),
+            _ => serde_json::from_str(node_stdout.trim()).unwrap_or(serde_json::Value::Null),
+        };
         let lost = self.samples_expected.saturating_sub(self.samples_received);
         let lost_ok = lost == 0 && self.sample_gaps == 0 && self.samples_received > 0 && seen.error.is_none();
         let mut c =
@@ -171,82 +213,8 @@ impl Report {
             c.note = Some(e.clone());
         }
         self.checks.push(c);
-        let warm_up = (0.2 * self.duration_s).max(10.0);
-        for process in ["node", "controller", "gateway"] {
-            let pts: Vec<&ResourcePoint> = self.resources.iter().filter(|r| r.process == process).collect();
-            // The controller is restarted by the watchdog check: judge its last life only, once
-            // it has started up (a Python controller is still importing and connecting for a
-            // second or more after its start; its first descriptors are not growth).
-            let pts: Vec<&ResourcePoint> = match process {
-                "controller" => {
-                    let restart = self.checks.iter().any(|c| c.name.starts_with("watchdog"));
-                    let from = if restart { 0.7 * self.duration_s + CONTROLLER_SETTLE_S } else { 0.0 };
-                    pts.into_iter().filter(|p| p.t_s >= from).collect()
-                }
-                _ => pts,
-            };
-            let base = pts.iter().find(|p| p.t_s >= warm_up).or(pts.first()).copied();
-            if let (Some(b), Some(e)) = (base, pts.last()) {
-                let growth = e.rss_kib.saturating_sub(b.rss_kib);
-                self.checks.push(Check::new(
-                    &format!("{process} RSS growth after warm-up"),
-                    growth as f64,
-                    RSS_GROWTH_LIMIT_KIB as f64,
-                    "KiB",
-                    growth < RSS_GROWTH_LIMIT_KIB,
-                    0,
-                ));
-                let fd = e.fds as f64 - b.fds as f64;
-                self.checks.push(Check::new(
-                    &format!("{process} open-file growth"),
-                    fd,
-                    0.0,
-                    "fds",
-                    fd <= 0.0,
-                    0,
-                ));
-            }
-        }
+        self.resource_checks();
         self.timing_checks();
-    }
-
-    /// Misses and p99 lateness, failed only with FIFO granted at 1 kHz on a machine whose bare
-    /// loop can meet them (the baseline measured in this run).
-    fn timing_checks(&mut self) {
-        let n = &self.node_report;
-        let ticks = n["ticks"].as_f64().unwrap_or(0.0);
-        let misses = n["misses"].as_f64().unwrap_or(f64::NAN);
-        let p99 = n["lateness"]["p99_ns"].as_f64().unwrap_or(f64::NAN);
-        let fifo = n["rt"]["fifo"] == "granted";
-        let miss_ratio = if ticks > 0.0 { misses / (ticks + misses) } else { f64::NAN };
-        let base = self.baseline;
-        let machine_ok = base
-            .is_some_and(|b| b.p99_ns <= P99_LIMIT_NS && (b.misses as f64 / b.ticks as f64) <= MISS_LIMIT);
-        let applies = fifo && self.tick_ns == 1_000_000 && machine_ok;
-        let why = if !fifo {
-            "SCHED_FIFO was refused".to_string()
-        } else if self.tick_ns != 1_000_000 {
-            "the tick is not 1 ms".to_string()
-        } else if let Some(b) = base.filter(|_| !machine_ok) {
-            format!(
-                "the bare clock_nanosleep loop of this machine already has p99 {:.0} µs and {} misses in {}",
-                b.p99_ns as f64 / 1e3,
-                b.misses,
-                b.ticks
-            )
-        } else {
-            String::new()
-        };
-        for (name, value, limit, unit) in [
-            ("deadline misses", miss_ratio * 100.0, MISS_LIMIT * 100.0, "%"),
-            ("lateness p99", p99 / 1e3, P99_LIMIT_NS as f64 / 1e3, "µs"),
-        ] {
-            self.checks.push(if applies {
-                Check::new(name, value, limit, unit, value <= limit, 0)
-            } else {
-                Check::reported(name, value, limit, unit, why.clone())
-            });
-        }
     }
 
     pub fn passed(&self) -> bool {
@@ -261,21 +229,40 @@ impl Report {
             .collect()
     }
 
+    /// Ctrl-C or SIGTERM ended the soak `elapsed` into it.
+    pub(super) fn cut_short(&mut self, elapsed: std::time::Duration, by: &'static str) {
+        self.cut_short_at_s = Some(elapsed.as_secs_f64());
+        self.cut_short_by = Some(by);
+    }
+
+    /// `PASS` or `FAIL`, with `(cut short …)` after a Ctrl-C.
+    pub fn verdict(&self) -> String {
+        let v = if self.passed() { "PASS" } else { "FAIL" };
+        match self.cut_short_at_s {
+            Some(t) => {
+                format!("{v} (cut short at {} of {})", figure(t.floor(), "s"), figure(self.duration_s, "s"))
+            }
+            None => v.into(),
+        }
+    }
+
     pub fn json(&self) -> serde_json::Value {
-        serde_json::to_value(self).unwrap_or_default()
+        let mut v = serde_json::to_value(self).unwrap_or_default();
+        v["verdict"] = self.verdict().into();
+        v
     }
 
     pub fn summary(&self) -> String {
         format!(
-            "soak {}: {}, controller {:?}, {} faults injected, {} trips, {}/{} samples, verdict {}",
+            "soak {}: {}, controller {}, {} faults injected, {} trips, {}/{} samples, verdict {}",
             self.instance,
             figure(self.duration_s, "s"),
-            self.controller,
+            if self.attached { "attached".to_string() } else { format!("{:?}", self.controller) },
             self.injections.len(),
             self.trips.len(),
             self.samples_received,
             self.samples_expected,
-            if self.passed() { "PASS" } else { "FAIL" }
+            self.verdict()
         )
     }
 
@@ -285,6 +272,7 @@ impl Report {
             .with_context(|| format!("cannot write {}", dir.display()))?;
         plots::samples(self, &dir.join("samples.png"))?;
         plots::health(self, &dir.join("loop-health.png"))?;
+        plots::misses(self, &dir.join("misses.png"))?;
         plots::resources(self, &dir.join("resources.png"))?;
         std::fs::write(dir.join("report.md"), self.markdown())?;
         Ok(())
@@ -307,6 +295,9 @@ pub(super) mod tests_support {
             instance: None,
             watchdog: "100ms".into(),
             json: false,
+            attach: None,
+            progress_every: "60s".into(),
+            detector: None,
         };
         Report::new(&args, "t", 20_000_000_000, 100_000_000, tick_ns)
     }

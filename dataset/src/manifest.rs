@@ -41,6 +41,21 @@ pub struct FaultEntry {
     pub unit: &'static str,
 }
 
+impl RunEntry {
+    /// The entry of `spec`'s file in `format`, holding `rows` rows with that `sha256`.
+    pub fn of(spec: &crate::run::RunSpec, format: crate::sink::Format, rows: u64, sha256: String) -> Self {
+        Self {
+            file: spec.file_name(format),
+            scenario: spec.scenario.id.to_string(),
+            fault: spec.fault_label(),
+            faults: spec.faults.iter().map(FaultEntry::of).collect(),
+            seed: spec.seed,
+            rows,
+            sha256,
+        }
+    }
+}
+
 impl FaultEntry {
     pub fn of(f: &sim_core::FaultSpec) -> Self {
         let a = f.activation;
@@ -63,4 +78,28 @@ pub fn params_hash(p: &Params) -> String {
 
 pub fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+impl Manifest {
+    /// The manifest of `runs` (in plan order) made from `specs` with `params`, keeping every
+    /// `every`th tick.
+    pub fn new(params: Params, specs: &[crate::run::RunSpec], every: u64, runs: Vec<RunEntry>) -> Self {
+        Self {
+            tool: "scraper-sim",
+            // The workspace's version: the CLI and the wheel carry the same one.
+            tool_version: env!("CARGO_PKG_VERSION"),
+            params_sha256: params_hash(&params),
+            noise: params.transducers.noise_enabled,
+            duration_s: specs.first().map_or(0.0, |s| s.ticks as f64 * params.tick_ns() as f64 * 1e-9),
+            every,
+            columns: crate::row::HEADER.split(',').collect(),
+            params,
+            runs,
+        }
+    }
+
+    /// The manifest's text: pretty JSON and a newline.
+    pub fn to_text(&self) -> String {
+        serde_json::to_string_pretty(self).expect("a manifest serialises") + "\n"
+    }
 }

@@ -13,15 +13,19 @@ pub struct RunSpec {
 }
 
 impl RunSpec {
-    /// The file name `S4_U2_seed1.csv`.
-    pub fn file_name(&self) -> String {
-        format!("{}_{}_seed{}.csv", self.scenario.id, self.fault_label(), self.seed)
+    /// The file stem `S4_U2_seed1` (the run's name in an alarms file).
+    pub fn stem(&self) -> String {
+        format!("{}_{}_seed{}", self.scenario.id, self.fault_label(), self.seed)
     }
 
-    /// `U0`, `U2` or `U2+U6`.
+    /// The file name `S4_U2_seed1.csv` / `S4_U2_seed1.parquet`.
+    pub fn file_name(&self, format: crate::sink::Format) -> String {
+        format!("{}.{}", self.stem(), format.extension())
+    }
+
+    /// `U0`, `U2`, `U2+U6` or, naming targets, `KW:d1+TS:v_n`.
     pub fn fault_label(&self) -> String {
-        let mask = self.faults.iter().fold(0u16, |m, f| m | (1 << f.kind.index()));
-        sim_core::fault::label(mask)
+        if self.faults.is_empty() { "U0".into() } else { sim_core::fault::specs_label(&self.faults) }
     }
 }
 
@@ -38,9 +42,19 @@ pub fn simulate(
 /// Steps `spec.ticks` ticks on from wherever `sim` stands (tick 0, or a snapshot's tick): the
 /// scenario's timeline from that tick on, the faults injected at it.
 pub fn simulate_from(
-    mut sim: Simulation,
+    sim: Simulation,
     spec: &RunSpec,
     mut each: impl FnMut(&Outputs) -> std::io::Result<()>,
+) -> std::io::Result<()> {
+    simulate_with(sim, spec, |sim, _| each(sim.outputs()))
+}
+
+/// As [`simulate_from`], handing `each` the simulation and the tick's commands (an MCAP
+/// export needs the fault table and the commands' verdicts).
+pub fn simulate_with(
+    mut sim: Simulation,
+    spec: &RunSpec,
+    mut each: impl FnMut(&Simulation, &[Command]) -> std::io::Result<()>,
 ) -> std::io::Result<()> {
     let start = sim.tick();
     let mut timeline: Vec<TimedCommand> =
@@ -57,8 +71,8 @@ pub fn simulate_from(
             batch.push(timeline[next].command);
             next += 1;
         }
-        let o = sim.step(&Inputs { commands: &batch });
-        each(o)?;
+        sim.step(&Inputs { commands: &batch });
+        each(&sim, &batch)?;
     }
     Ok(())
 }

@@ -1,0 +1,116 @@
+//! The RK4 substep of the plant (docs/model.md §11), compiled twice: for the x86-64 baseline
+//! (SSE2, two lanes) and with AVX2 (four lanes), the second chosen at run time where the CPU has
+//! it. Both are the same IEEE-754 operations in the same order (no FMA: Rust never contracts
+//! a·b + c), so they give the same bits; only the width of the vectorised loops differs.
+
+use crate::plant::{Plant, PlantSignals, StageInputs};
+
+/// RK4 work vectors, allocated once.
+#[derive(Debug, Clone)]
+pub struct Scratch {
+    pub k: [Vec<f64>; 4],
+    pub tmp: Vec<f64>,
+    pub before: Vec<f64>,
+    /// The stage inputs `k[0]` holds the derivative of the current state at, if it does: the
+    /// step-end evaluation (for the signals) is the next step's first stage when nothing
+    /// changed at the boundary.
+    pub first_stage: Option<StageInputs>,
+}
+
+impl Scratch {
+    pub fn new(n: usize) -> Self {
+        Self {
+            k: std::array::from_fn(|_| vec![0.0; n]),
+            tmp: vec![0.0; n],
+            before: vec![0.0; n],
+            first_stage: None,
+        }
+    }
+}
+
+/// Which build of the substep runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Lanes {
+    /// The x86-64 baseline (or whatever the target gives by default).
+    Portable,
+    /// AVX2, detected at run time.
+    Avx2,
+}
+
+impl Lanes {
+    /// The widest this CPU runs.
+    pub fn detect() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            return Self::Avx2;
+        }
+        Self::Portable
+    }
+
+    /// One RK4 step of `x` by `h` over the stage inputs at [t, t + h/2, t + h] (`s.k[0]` holds
+    /// f(x, t) already), then the derivative at the new x with `st[2]` into `s.k[0]`: the
+    /// step-end signals, returned, and the next step's first stage. `None` when the new x is not
+    /// finite (the caller quarantines it; `s.k[0]` is then stale).
+    pub fn step(
+        self,
+        plant: &Plant,
+        x: &mut [f64],
+        s: &mut Scratch,
+        h: f64,
+        st: [&StageInputs; 3],
+    ) -> Option<PlantSignals> {
+        match self {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `Avx2` is only made by `detect`, after the CPU reported AVX2.
+            Self::Avx2 => unsafe { step_avx2(plant, x, s, h, st) },
+            _ => step(plant, x, s, h, st),
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn step_avx2(
+    plant: &Plant,
+    x: &mut [f64],
+    s: &mut Scratch,
+    h: f64,
+    st: [&StageInputs; 3],
+) -> Option<PlantSignals> {
+    step(plant, x, s, h, st)
+}
+
+/// Classical RK4 over the three distinct stage times, then the step-end derivative. A state that
+/// is no longer finite is left for the caller to quarantine.
+#[inline(always)]
+fn step(
+    plant: &Plant,
+    x: &mut [f64],
+    s: &mut Scratch,
+    h: f64,
+    st: [&StageInputs; 3],
+) -> Option<PlantSignals> {
+    let [k1, k2, k3, k4] = &mut s.k;
+    let tmp = &mut s.tmp;
+    // Zipped slices, so that the combinations need no bounds checks and vectorise.
+    let euler = |tmp: &mut [f64], x: &[f64], k: &[f64], dt: f64| {
+        for ((t, &x), &k) in tmp.iter_mut().zip(x).zip(k) {
+            *t = x + dt * k;
+        }
+    };
+    euler(tmp, x, k1, 0.5 * h);
+    plant.derivatives(tmp, k2, st[1]);
+    euler(tmp, x, k2, 0.5 * h);
+    plant.derivatives(tmp, k3, st[1]);
+    euler(tmp, x, k3, h);
+    plant.derivatives(tmp, k4, st[2]);
+    let sixth = h / 6.0;
+    for ((((x, &a), &b), &c), &d) in x.iter_mut().zip(&*k1).zip(&*k2).zip(&*k3).zip(&*k4) {
+        *x += sixth * (a + 2.0 * b + 2.0 * c + d);
+    }
+    // A fold, not `all`: no early exit, so the check vectorises.
+    if !x.iter().fold(true, |ok, v| ok & v.is_finite()) {
+        return None;
+    }
+    Some(plant.derivatives(x, k1, st[2]))
+}

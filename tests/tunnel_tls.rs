@@ -1,0 +1,164 @@
+//! `scraper-sim tunnel` over Zenoh's TLS with mutual authentication (the configuration
+//! documented in docs/hosts.md), with a throwaway CA and certificates made by `openssl` for
+//! the test: samples cross between two hosts whose certificates the CA signed, and a tunnel
+//! without a client certificate receives nothing.
+
+mod node_support;
+mod tunnel_support;
+
+use bus::client::Bus;
+use bus::wire::Sample;
+use node_support::{ChildProc, unique_instance};
+use std::path::Path;
+use std::process::Command;
+use std::time::{Duration, Instant};
+use tunnel_support::*;
+
+fn openssl(dir: &Path, args: &[&str]) {
+    let o = Command::new("openssl").current_dir(dir).args(args).output().expect("run openssl");
+    assert!(o.status.success(), "openssl {}: {}", args.join(" "), String::from_utf8_lossy(&o.stderr));
+}
+
+/// A CA, and a key and certificate signed by it for `name` with `ip` as its address.
+fn certificates(dir: &Path, names: &[(&str, &str)]) {
+    let ec = ["-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes"];
+    openssl(
+        dir,
+        &[
+            &["req", "-x509"][..],
+            &ec,
+            &["-keyout", "ca.key", "-out", "ca.crt", "-days", "2", "-subj", "/CN=scraper test CA"],
+            &[
+                "-addext",
+                "basicConstraints=critical,CA:TRUE",
+                "-addext",
+                "keyUsage=critical,keyCertSign,cRLSign",
+            ],
+        ]
+        .concat(),
+    );
+    for (name, ip) in names {
+        let (key, csr, crt, ext) =
+            (format!("{name}.key"), format!("{name}.csr"), format!("{name}.crt"), format!("{name}.ext"));
+        std::fs::write(
+            dir.join(&ext),
+            format!(
+                "subjectAltName=IP:{ip}\nbasicConstraints=CA:FALSE\nextendedKeyUsage=serverAuth,clientAuth\n"
+            ),
+        )
+        .unwrap();
+        openssl(
+            dir,
+            &[&["req"][..], &ec, &["-keyout", &key, "-out", &csr, "-subj", &format!("/CN={name}")]].concat(),
+        );
+        openssl(
+            dir,
+            &[
+                "x509",
+                "-req",
+                "-in",
+                &csr,
+                "-CA",
+                "ca.crt",
+                "-CAkey",
+                "ca.key",
+                "-CAcreateserial",
+                "-out",
+                &crt,
+                "-days",
+                "2",
+                "-extfile",
+                &ext,
+            ],
+        );
+    }
+}
+
+/// The documented mTLS configuration of one host (docs/hosts.md), paths into `dir`.
+fn mtls_config(dir: &Path, name: &str, with_client_cert: bool) -> std::path::PathBuf {
+    let p = |f: &str| dir.join(f).display().to_string();
+    let client = if with_client_cert {
+        format!(
+            r#"connect_private_key: "{}", connect_certificate: "{}","#,
+            p(&format!("{name}.key")),
+            p(&format!("{name}.crt"))
+        )
+    } else {
+        String::new()
+    };
+    let text = format!(
+        r#"{{
+  transport: {{ link: {{ tls: {{
+    root_ca_certificate: "{ca}",
+    listen_private_key: "{key}",
+    listen_certificate: "{crt}",
+    {client}
+    enable_mtls: true,
+    verify_name_on_connect: true,
+  }} }} }},
+}}
+"#,
+        ca = p("ca.crt"),
+        key = p(&format!("{name}.key")),
+        crt = p(&format!("{name}.crt")),
+    );
+    let path = dir.join(format!("{name}-{with_client_cert}.json5"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// Samples of B's subscription after `wait`.
+fn samples_within(sub: &bus::client::Subscription<Sample>, want: usize, wait: Duration) -> Vec<Sample> {
+    let t0 = Instant::now();
+    let mut got = Vec::new();
+    while got.len() < want && t0.elapsed() < wait {
+        sub.drain_into(&mut got).unwrap();
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    got
+}
+
+#[test]
+fn samples_cross_over_mutual_tls_and_a_peer_without_a_certificate_gets_nothing() {
+    let Some(pair) = NetPair::create("tls") else { return };
+    if Command::new("openssl").arg("version").output().map(|o| !o.status.success()).unwrap_or(true) {
+        eprintln!("skipped: openssl is not installed");
+        return;
+    }
+    let dir = pair.a.root.join("tls");
+    std::fs::create_dir_all(&dir).unwrap();
+    certificates(&dir, &[("host-a", &pair.a.addr), ("host-b", &pair.b.addr)]);
+    let instance = unique_instance("tun-tls");
+    let endpoint = format!("tls/{}:{PORT}", pair.a.addr);
+    let cfg_a = mtls_config(&dir, "host-a", true);
+    let _ta =
+        tunnel(&pair.a, &instance, &["--listen", &endpoint, "--zenoh-config", cfg_a.to_str().unwrap()], "a");
+    let mut node = ChildProc::spawn(
+        &mut pair.a.sim(&["run", "--instance", &instance, "--rt", "off"]),
+        &format!("tun-node-{instance}"),
+    );
+
+    // Without a client certificate, A's listener refuses the link: nothing arrives.
+    let cfg_anon = mtls_config(&dir, "host-b", false);
+    let anon = tunnel(
+        &pair.b,
+        &instance,
+        &["--connect", &endpoint, "--zenoh-config", cfg_anon.to_str().unwrap()],
+        "anon",
+    );
+    let bus_b = Bus::open_unchecked_in(&instance, pair.b.config()).unwrap();
+    let sub = bus_b.samples(8192).unwrap();
+    let none = samples_within(&sub, 1, Duration::from_secs(3));
+    assert!(node.running(), "{}", node.stderr());
+    assert!(none.is_empty(), "{} samples reached a peer without a certificate", none.len());
+    drop(anon);
+
+    let cfg_b = mtls_config(&dir, "host-b", true);
+    let _tb =
+        tunnel(&pair.b, &instance, &["--connect", &endpoint, "--zenoh-config", cfg_b.to_str().unwrap()], "b");
+    let got = samples_within(&sub, 500, node_support::PATIENCE);
+    assert!(got.len() >= 500, "only {} samples over TLS: {}", got.len(), node.stderr());
+    for w in got.windows(2) {
+        assert_eq!(w[1].tick, w[0].tick + 1, "a gap over TLS");
+    }
+}
