@@ -53,6 +53,7 @@ fn main() -> ExitCode {
     // SAFETY: restoring the default action of one signal before any thread starts.
     unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
     let cli = Cli::parse();
+    init_logging();
     let result = match &cli.command {
         Cmd::Batch(a) => commands::batch::run(&cli.common, a),
         Cmd::Plot(a) => commands::plot::run(&cli.common, a),
@@ -73,5 +74,14 @@ fn main() -> ExitCode {
             eprintln!("error: {}", common::one_line(&e));
             ExitCode::from(common::exit_code(&e))
         }
+    }
+}
+
+/// The libraries' log events (iceoryx2, Zenoh, the gateways) on stderr when `RUST_LOG` asks for
+/// them, e.g. `RUST_LOG=warn` or `RUST_LOG=zenoh=debug`; none otherwise, so that an error stays
+/// one line.
+fn init_logging() {
+    if let Ok(filter) = tracing_subscriber::EnvFilter::try_from_default_env() {
+        tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).init();
     }
 }

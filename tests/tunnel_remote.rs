@@ -155,9 +155,19 @@ fn from_host_b_the_hmi_starts_estops_resets_injects_a_fault_and_says_unreachable
     let o = hmi(&pair.b, &instance, "2s", &["status"]);
     assert_eq!(o.status.code(), Some(3), "{}", String::from_utf8_lossy(&o.stderr));
     pair.restore();
-    wait_for("the HMI on B answered again", &mut alive, || {
-        hmi(&pair.b, &instance, "2s", &["status"]).status.success()
-    });
+    let t0 = Instant::now();
+    while !hmi(&pair.b, &instance, "2s", &["status"]).status.success() {
+        if let Some(why) = alive() {
+            panic!("waiting for the HMI on B to be answered again: {why}");
+        }
+        if t0.elapsed() > PATIENCE {
+            panic!(
+                "never saw the HMI on B answered again\ntunnel A: {}\ntunnel B: {}",
+                ta.stderr(),
+                tb.stderr()
+            );
+        }
+    }
 }
 
 #[test]

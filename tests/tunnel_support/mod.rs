@@ -152,7 +152,8 @@ impl NetPair {
 /// `scraper-sim tunnel --instance <instance> <args>` on `host`, once it has said it runs.
 pub fn tunnel(host: &Host, instance: &str, args: &[&str], side: &str) -> ChildProc {
     let mut cmd = host.sim(&["tunnel", "--instance", instance]);
-    cmd.args(args);
+    // Its warnings (a lost peer, a descriptor not served) are in its stderr for a failure.
+    cmd.args(args).env("RUST_LOG", "warn");
     let mut p = ChildProc::spawn(&mut cmd, &format!("tunnel-{instance}-{side}"));
     let t0 = Instant::now();
     while !p.stdout().contains("tunnel: scraper/") {
