@@ -143,17 +143,32 @@ impl NetPair {
 
     /// `scraper-sim tunnel` on both hosts (A listens, B connects), waiting until both run.
     pub fn tunnels(&self, instance: &str) -> (ChildProc, ChildProc) {
-        let a = tunnel(&self.a, instance, &["--listen", &self.a.endpoint()], "a");
-        let b = tunnel(&self.b, instance, &["--connect", &self.a.endpoint()], "b");
+        // Their warnings (a lost peer, a descriptor not served) are in their stderr for a failure.
+        let logged = |c: &mut Command| {
+            c.env("RUST_LOG", "warn");
+        };
+        let a = spawn_tunnel(&self.a, instance, &["--listen", &self.a.endpoint()], "a", logged);
+        let b = spawn_tunnel(&self.b, instance, &["--connect", &self.a.endpoint()], "b", logged);
         (a, b)
     }
 }
 
-/// `scraper-sim tunnel --instance <instance> <args>` on `host`, once it has said it runs.
+/// `scraper-sim tunnel --instance <instance> <args>` on `host`, once it has said it runs; its
+/// stderr holds only what the tunnel itself says (no library logs).
 pub fn tunnel(host: &Host, instance: &str, args: &[&str], side: &str) -> ChildProc {
+    spawn_tunnel(host, instance, args, side, |_| {})
+}
+
+fn spawn_tunnel(
+    host: &Host,
+    instance: &str,
+    args: &[&str],
+    side: &str,
+    env: impl Fn(&mut Command),
+) -> ChildProc {
     let mut cmd = host.sim(&["tunnel", "--instance", instance]);
-    // Its warnings (a lost peer, a descriptor not served) are in its stderr for a failure.
-    cmd.args(args).env("RUST_LOG", "warn");
+    cmd.args(args);
+    env(&mut cmd);
     let mut p = ChildProc::spawn(&mut cmd, &format!("tunnel-{instance}-{side}"));
     let t0 = Instant::now();
     while !p.stdout().contains("tunnel: scraper/") {
