@@ -7,23 +7,23 @@ use crate::vecmath;
 /// Constants of the mechanical part of a drive.
 #[derive(Debug, Clone)]
 pub struct DrivetrainModel {
-    coupling_c: f64,
-    coupling_sc: f64,
-    epsilon: f64,
-    delayed_fill: bool,
-    fill_tau: f64,
-    fill_threshold: f64,
-    j1: f64,
-    j2: f64,
-    stiffness: f64,
-    damping: f64,
-    ratio: f64,
+    pub(super) coupling_c: f64,
+    pub(super) coupling_sc: f64,
+    pub(super) epsilon: f64,
+    pub(super) delayed_fill: bool,
+    pub(super) fill_tau: f64,
+    pub(super) fill_threshold: f64,
+    pub(super) j1: f64,
+    pub(super) j2: f64,
+    pub(super) stiffness: f64,
+    pub(super) damping: f64,
+    pub(super) ratio: f64,
     radius: f64,
-    ln_efficiency: f64,
+    pub(super) ln_efficiency: f64,
     /// η_p^1 and η_p^−1, as exp(±ln η_p) gives them (the same bits as the general path).
-    efficiency: f64,
-    inverse_efficiency: f64,
-    efficiency_torque: f64,
+    pub(super) efficiency: f64,
+    pub(super) inverse_efficiency: f64,
+    pub(super) efficiency_torque: f64,
 }
 
 /// Mechanical derivatives of one drive and its force on the chain.

@@ -3,6 +3,7 @@
 
 mod chain;
 pub mod chain_faults;
+mod drive_lanes;
 mod drivetrain;
 pub mod motor;
 pub mod sprocket;
@@ -123,22 +124,30 @@ impl Plant {
         let (chain, angles) = rest.split_at(2 * nodes);
         let v = &chain[..nodes];
         let radius = self.sprocket_radii(angles);
+        // The three drives as one vector of lanes (src/plant/drive_lanes.rs), the same bits as
+        // one drive at a time.
+        let u = |d: usize| supply::space_vector(sin_t, cos_t, u_m, s.phase_scale[d]);
+        let u = [u(0), u(1), u(2)];
+        let stage = drive_lanes::DriveStage {
+            u: [drive_lanes::per_drive(|d| u[d][0]), drive_lanes::per_drive(|d| u[d][1])],
+            conducts: [0, 1].map(|axis| drive_lanes::per_drive_flag(|d| s.conducts[d][axis])),
+            v_sprocket: drive_lanes::per_drive(|d| v[self.chain.sprocket_node(d)]),
+            radius_m: drive_lanes::per_drive(|d| radius[Self::sprocket_of(d)]),
+        };
+        let rates =
+            drive_lanes::derivatives(&self.motor, &self.drivetrain, &drive_lanes::gather(drives), &stage);
         let mut out = PlantSignals::default();
-        let mut sprocket_force = [0.0; DRIVES];
         for d in 0..DRIVES {
             let o = d * STATES_PER_DRIVE;
-            let xs = &drives[o..o + STATES_PER_DRIVE];
-            let u = supply::space_vector(sin_t, cos_t, u_m, s.phase_scale[d]);
-            let (dpsi, rest) = dx[o..o + STATES_PER_DRIVE].split_at_mut(6);
-            out.motor[d] = self.motor.derivatives(&xs[..6], xs[W_M], u, s.conducts[d], dpsi);
-            let v_b = v[self.chain.sprocket_node(d)];
-            let r = radius[Self::sprocket_of(d)];
-            let mech = self.drivetrain.derivatives(xs, out.motor[d].torque_nm, v_b, r);
-            rest.copy_from_slice(&mech.d_state);
-            sprocket_force[d] = mech.chain_force_n;
-            out.shaft_torque_nm[d] = mech.shaft_torque_nm;
-            out.sprocket_torque_nm[d] = mech.sprocket_torque_nm;
+            for (k, rate) in dx[o..o + STATES_PER_DRIVE].iter_mut().enumerate() {
+                *rate = rates.d_state[k][d];
+            }
+            out.motor[d] = rates.motor(d);
+            out.shaft_torque_nm[d] = rates.shaft_torque_nm[d];
+            out.sprocket_torque_nm[d] = rates.sprocket_torque_nm[d];
         }
+        let f = rates.chain_force_n;
+        let sprocket_force = [f[0], f[1], f[2]];
         let (d_chain, d_angles) = dx[Self::chain_offset()..].split_at_mut(2 * nodes);
         self.chain.derivatives(chain, d_chain, sprocket_force, s);
         if self.sprocket.enabled() {

@@ -11,14 +11,14 @@ pub const FLUXES_PER_AXIS: usize = 3;
 #[derive(Debug, Clone)]
 pub struct MotorModel {
     /// Γ = L⁻¹ of the 3×3 axis inductance matrix (cage-2 row/column zero for a single cage).
-    gamma: [[f64; 3]; 3],
+    pub(super) gamma: [[f64; 3]; 3],
     /// L_rr⁻¹ of the rotor block (for an open stator), embedded as 2×2.
-    rotor_inv: [[f64; 2]; 2],
+    pub(super) rotor_inv: [[f64; 2]; 2],
     /// L_sr·L_rr⁻¹: ψ_s of an open stator from the rotor fluxes.
-    open_stator_row: [f64; 2],
-    stator_r: f64,
-    rotor_r: [f64; 2],
-    pole_pairs: f64,
+    pub(super) open_stator_row: [f64; 2],
+    pub(super) stator_r: f64,
+    pub(super) rotor_r: [f64; 2],
+    pub(super) pole_pairs: f64,
 }
 
 /// Currents and torque of one motor at one instant.

@@ -6,6 +6,7 @@ const SQRT3: f64 = 1.732_050_807_568_877_2;
 
 /// Phase voltages → (u_α, u_β) for the supply angle θ = ωt + φ0 and peak phase voltage `u_m`;
 /// `scale[x]` = 1 − sag depth of phase x.
+#[inline(always)]
 pub fn space_vector(sin_t: f64, cos_t: f64, u_m: f64, scale: [f64; 3]) -> [f64; 2] {
     // sin(θ ∓ 2π/3) = sinθ·(−½) ∓ cosθ·(√3/2)
     let ua = u_m * scale[0] * sin_t;
