@@ -9,8 +9,9 @@ use crate::plant::{Plant, PlantSignals, StageInputs};
 #[derive(Debug, Clone)]
 pub struct Scratch {
     pub k: [Vec<f64>; 4],
+    /// A stage's state, then the new state, swapped in when finite (so a state that is not
+    /// needs no copy to be kept).
     pub tmp: Vec<f64>,
-    pub before: Vec<f64>,
     /// The stage inputs `k[0]` holds the derivative of the current state at, if it does: the
     /// step-end evaluation (for the signals) is the next step's first stage when nothing
     /// changed at the boundary.
@@ -19,12 +20,7 @@ pub struct Scratch {
 
 impl Scratch {
     pub fn new(n: usize) -> Self {
-        Self {
-            k: std::array::from_fn(|_| vec![0.0; n]),
-            tmp: vec![0.0; n],
-            before: vec![0.0; n],
-            first_stage: None,
-        }
+        Self { k: std::array::from_fn(|_| vec![0.0; n]), tmp: vec![0.0; n], first_stage: None }
     }
 }
 
@@ -50,11 +46,11 @@ impl Lanes {
     /// One RK4 step of `x` by `h` over the stage inputs at [t, t + h/2, t + h] (`s.k[0]` holds
     /// f(x, t) already), then the derivative at the new x with `st[2]` into `s.k[0]`: the
     /// step-end signals, returned, and the next step's first stage. `None` when the new x is not
-    /// finite (the caller quarantines it; `s.k[0]` is then stale).
+    /// finite: `x` is then left as it was (the caller quarantines the step; `s.k[0]` is stale).
     pub fn step(
         self,
         plant: &Plant,
-        x: &mut [f64],
+        x: &mut Vec<f64>,
         s: &mut Scratch,
         h: f64,
         st: [&StageInputs; 3],
@@ -63,32 +59,48 @@ impl Lanes {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: `Avx2` is only made by `detect`, after the CPU reported AVX2.
             Self::Avx2 => unsafe { step_avx2(plant, x, s, h, st) },
-            _ => step(plant, x, s, h, st),
+            _ => step(x, s, h, st, |x, dx, s| derivatives(plant, x, dx, s)),
         }
     }
+}
+
+/// The plant's derivative, out of line: one copy of its code that the four calls of a step share
+/// (inlined four times, the step's code outgrew the instruction cache).
+#[inline(never)]
+fn derivatives(plant: &Plant, x: &[f64], dx: &mut [f64], s: &StageInputs) -> PlantSignals {
+    plant.derivatives(x, dx, s)
+}
+
+/// [`derivatives`] built with AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline(never)]
+fn derivatives_avx2(plant: &Plant, x: &[f64], dx: &mut [f64], s: &StageInputs) -> PlantSignals {
+    plant.derivatives(x, dx, s)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn step_avx2(
     plant: &Plant,
-    x: &mut [f64],
+    x: &mut Vec<f64>,
     s: &mut Scratch,
     h: f64,
     st: [&StageInputs; 3],
 ) -> Option<PlantSignals> {
-    step(plant, x, s, h, st)
+    // The closure inherits AVX2, so it may call the AVX2 build.
+    step(x, s, h, st, |x, dx, s| derivatives_avx2(plant, x, dx, s))
 }
 
 /// Classical RK4 over the three distinct stage times, then the step-end derivative. A state that
 /// is no longer finite is left for the caller to quarantine.
 #[inline(always)]
 fn step(
-    plant: &Plant,
-    x: &mut [f64],
+    x: &mut Vec<f64>,
     s: &mut Scratch,
     h: f64,
     st: [&StageInputs; 3],
+    derivatives: impl Fn(&[f64], &mut [f64], &StageInputs) -> PlantSignals,
 ) -> Option<PlantSignals> {
     let [k1, k2, k3, k4] = &mut s.k;
     let tmp = &mut s.tmp;
@@ -99,18 +111,19 @@ fn step(
         }
     };
     euler(tmp, x, k1, 0.5 * h);
-    plant.derivatives(tmp, k2, st[1]);
+    derivatives(tmp, k2, st[1]);
     euler(tmp, x, k2, 0.5 * h);
-    plant.derivatives(tmp, k3, st[1]);
+    derivatives(tmp, k3, st[1]);
     euler(tmp, x, k3, h);
-    plant.derivatives(tmp, k4, st[2]);
+    derivatives(tmp, k4, st[2]);
     let sixth = h / 6.0;
-    for ((((x, &a), &b), &c), &d) in x.iter_mut().zip(&*k1).zip(&*k2).zip(&*k3).zip(&*k4) {
-        *x += sixth * (a + 2.0 * b + 2.0 * c + d);
+    for (((((n, &x), &a), &b), &c), &d) in tmp.iter_mut().zip(&**x).zip(&*k1).zip(&*k2).zip(&*k3).zip(&*k4) {
+        *n = x + sixth * (a + 2.0 * b + 2.0 * c + d);
     }
     // A fold, not `all`: no early exit, so the check vectorises.
-    if !x.iter().fold(true, |ok, v| ok & v.is_finite()) {
+    if !tmp.iter().fold(true, |ok, v| ok & v.is_finite()) {
         return None;
     }
-    Some(plant.derivatives(x, k1, st[2]))
+    std::mem::swap(x, tmp);
+    Some(derivatives(x, k1, st[2]))
 }

@@ -48,6 +48,9 @@ pub struct Simulation {
     supply_table: supply::SinCosTable,
     substeps_per_tick: u32,
     substeps_per_sample: u64,
+    /// The stage inputs at the last substep's end, which the next substep starts from, while no
+    /// command has changed what they depend on (the faults and the load).
+    next_stage: Option<StageInputs>,
     v_ref: f64,
 }
 
@@ -112,6 +115,7 @@ impl Simulation {
             supply_table: supply::SinCosTable::new(period_ns, h_ns / 2, params.supply.phase_angle_rad),
             substeps_per_tick: params.substeps_per_tick(),
             substeps_per_sample: sample_ns / h_ns,
+            next_stage: None,
             v_ref: params.reference_speed_m_s(),
             state,
             params,
@@ -251,6 +255,9 @@ impl Simulation {
     /// Steps one control tick: latch `inputs.commands`, integrate, evaluate the switchgear, sample.
     pub fn step(&mut self, inputs: &Inputs<'_>) -> &Outputs {
         self.outputs.verdict_count = 0;
+        if !inputs.commands.is_empty() {
+            self.next_stage = None;
+        }
         for (i, cmd) in inputs.commands.iter().enumerate() {
             let v = if i < MAX_COMMANDS_PER_TICK {
                 self.apply(cmd)
@@ -294,10 +301,12 @@ impl Simulation {
             }
         }
         let h = self.h_ns as f64 * 1.0e-9;
-        let s1 = self.stage_at(t_ns, axes);
+        let s1 = match self.next_stage.take() {
+            Some(s) => StageInputs { conducts: axes, ..s },
+            None => self.stage_at(t_ns, axes),
+        };
         let s2 = self.stage_at(t_ns + self.h_ns / 2, axes);
         let s3 = self.stage_at(t_ns + self.h_ns, axes);
-        self.scratch.before.copy_from_slice(&self.state.x);
         let k1_current = self.scratch.first_stage.as_ref().is_some_and(|s| s.same_bits(&s1));
         if !k1_current {
             self.plant.derivatives(&self.state.x, &mut self.scratch.k[0], &s1);
@@ -306,13 +315,14 @@ impl Simulation {
         match self.lanes.step(&self.plant, &mut self.state.x, &mut self.scratch, h, [&s1, &s2, &s3]) {
             Some(signals) => self.signals = signals,
             None => {
-                // Quarantine: keep the last finite state and report it, never a NaN downstream.
-                self.state.x.copy_from_slice(&self.scratch.before);
+                // Quarantine: the last finite state stays (the step left it), reported, never a
+                // NaN downstream.
                 self.state.numerical_fault = true;
                 self.signals = self.plant.derivatives(&self.state.x, &mut self.scratch.k[0], &s3);
             }
         }
         self.scratch.first_stage = Some(s3);
+        self.next_stage = Some(s3);
         let t_end = t_ns + self.h_ns;
         self.protect(h, drive_on, &s3);
         let substep_index = t_end / self.h_ns;

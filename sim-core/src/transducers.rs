@@ -118,7 +118,8 @@ impl Transducers {
             };
             self.held[c] = if self.enabled {
                 let y = y.clamp(s.min, s.max);
-                libm::round(y / self.steps[c]) * self.steps[c]
+                // Rounding to an integer is exact, so std's (an instruction or two) gives libm's bits.
+                (y / self.steps[c]).round() * self.steps[c]
             } else {
                 y
             };
