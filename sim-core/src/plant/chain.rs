@@ -173,15 +173,25 @@ impl ChainModel {
     /// The largest and smallest segment force of a chain state (N), as [`Self::spring_force`]
     /// gives them, in one pass without the loop's index wrap inside.
     pub fn spring_force_range(&self, chain: &[f64]) -> (f64, f64) {
-        if self.slack { self.force_range::<true>(chain) } else { self.force_range::<false>(chain) }
+        match (self.slack, self.damping == 0.0) {
+            (false, false) => self.force_range::<false, false>(chain),
+            (false, true) => self.force_range::<false, true>(chain),
+            (true, false) => self.force_range::<true, false>(chain),
+            (true, true) => self.force_range::<true, true>(chain),
+        }
     }
 
-    fn force_range<const SLACK: bool>(&self, chain: &[f64]) -> (f64, f64) {
+    /// `UNDAMPED`: a segment's force is its state's alone (f + 0·Δv is f for a finite state, as
+    /// in the chain's derivative), so the speeds need not be read.
+    fn force_range<const SLACK: bool, const UNDAMPED: bool>(&self, chain: &[f64]) -> (f64, f64) {
         let m = self.nodes();
         let (v, f) = chain.split_at(m);
         let (v, f) = (&v[..m], &f[..m]);
         let cd = self.damping;
-        let force = |j: usize, next: f64| segment_force::<SLACK>(f[j], cd * (next - v[j]));
+        let force = |j: usize, next: f64| {
+            let damping_term = if UNDAMPED { 0.0 } else { cd * (next - v[j]) };
+            segment_force::<SLACK>(f[j], damping_term)
+        };
         // Four running extremes, merged at the end: a finite state has no NaN and no −0 force,
         // so the order does not change the result, and the loop vectorises.
         let (mut max, mut min) = ([f64::NEG_INFINITY; 4], [f64::INFINITY; 4]);

@@ -192,3 +192,67 @@ pub fn derivatives(
         chain_force_n: lanes(|l| sprocket_torque[l] / s.radius_m[l]),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::Params;
+
+    /// Every output of the lanes, bit for bit the scalar code's for each drive, over states that
+    /// take every branch: axes open and conducting, the efficiency saturated both ways and
+    /// smooth, the coupling filling or not.
+    #[test]
+    fn lanes_give_the_scalar_bits() {
+        let mut p = Params::joy_bls();
+        p.coupling.delayed_fill = true;
+        let (motor, drivetrain) = (MotorModel::new(&p.motor), DrivetrainModel::new(&p));
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = |scale: f64| {
+            seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0 * scale
+        };
+        for case in 0..2000 {
+            let drives: Vec<f64> = (0..DRIVES * STATES_PER_DRIVE)
+                .map(|i| match i % STATES_PER_DRIVE {
+                    W_M | W_T => next(200.0),
+                    TWIST => next(if case % 3 == 0 { 0.05 } else { 2.0 }),
+                    FILL => 0.5 + next(0.5),
+                    _ => next(3.0),
+                })
+                .collect();
+            let conducts: [[bool; 2]; DRIVES] =
+                std::array::from_fn(|d| [(case >> d) & 1 == 0, (case >> (d + 3)) & 1 == 0]);
+            let u: [[f64; 2]; DRIVES] = std::array::from_fn(|_| [next(400.0), next(400.0)]);
+            let (v_b, r) = ([next(2.0); DRIVES], [0.3 + next(0.01); DRIVES]);
+            let stage = DriveStage {
+                u: [per_drive(|d| u[d][0]), per_drive(|d| u[d][1])],
+                conducts: [0, 1].map(|axis| per_drive_flag(|d| conducts[d][axis])),
+                v_sprocket: per_drive(|d| v_b[d]),
+                radius_m: per_drive(|d| r[d]),
+            };
+            let rates = derivatives(&motor, &drivetrain, &gather(&drives), &stage);
+            for d in 0..DRIVES {
+                let xs = &drives[d * STATES_PER_DRIVE..(d + 1) * STATES_PER_DRIVE];
+                let mut dx = [0.0; STATES_PER_DRIVE];
+                let m = motor.derivatives(&xs[..6], xs[W_M], u[d], conducts[d], &mut dx[..6]);
+                let mech = drivetrain.derivatives(xs, m.torque_nm, v_b[d], r[d]);
+                dx[6..].copy_from_slice(&mech.d_state);
+                let bits = |x: f64| x.to_bits();
+                for (k, want) in dx.iter().enumerate() {
+                    assert_eq!(bits(rates.d_state[k][d]), bits(*want), "case {case} drive {d} state {k}");
+                }
+                let lanes_motor = rates.motor(d);
+                for (got, want) in [
+                    (lanes_motor.stator_alpha_a, m.stator_alpha_a),
+                    (lanes_motor.stator_beta_a, m.stator_beta_a),
+                    (lanes_motor.torque_nm, m.torque_nm),
+                    (rates.shaft_torque_nm[d], mech.shaft_torque_nm),
+                    (rates.sprocket_torque_nm[d], mech.sprocket_torque_nm),
+                    (rates.chain_force_n[d], mech.chain_force_n),
+                ] {
+                    assert_eq!(bits(got), bits(want), "case {case} drive {d}");
+                }
+            }
+        }
+    }
+}
