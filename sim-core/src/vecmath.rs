@@ -40,17 +40,30 @@ pub fn tanh(x: f64) -> f64 {
     // Beyond 20 the result is 1 in f64 anyway; the clamp keeps exp in range.
     let y_clamped = if y > 20.0 { 20.0 } else { y };
     let far = 1.0 - 2.0 / (exp(2.0 * y_clamped) + 1.0);
-    // Near 0 the form above loses relative accuracy: Taylor to y¹³ (remainder < 2·10⁻²⁰
-    // relative below 1/16), in Estrin's scheme over y².
+    let t = if y < TANH_NEAR { near(y) } else { far };
+    f64::copysign(t, x)
+}
+
+/// Below this |x|, [`tanh`] is its Taylor polynomial.
+pub const TANH_NEAR: f64 = 0.0625;
+
+/// [`tanh`] for |x| < [`TANH_NEAR`] (the same bits; the exp and the division skipped).
+#[inline(always)]
+pub fn tanh_near(x: f64) -> f64 {
+    f64::copysign(near(x.abs()), x)
+}
+
+/// tanh y for 0 ≤ y < 1/16: near 0 the exp form loses relative accuracy, so Taylor to y¹³
+/// (remainder < 2·10⁻²⁰ relative below 1/16), in Estrin's scheme over y².
+#[inline(always)]
+fn near(y: f64) -> f64 {
     let y2 = y * y;
     let y4 = y2 * y2;
     let y8 = y4 * y4;
     let c = |a: f64, b: f64| a + b * y2;
     let even = (c(1.0, -1.0 / 3.0) + y4 * c(2.0 / 15.0, -17.0 / 315.0))
         + y8 * (c(62.0 / 2835.0, -1382.0 / 155_925.0) + y4 * (21_844.0 / 6_081_075.0));
-    let near = y * even;
-    let t = if y < 0.0625 { near } else { far };
-    f64::copysign(t, x)
+    y * even
 }
 
 #[cfg(test)]
@@ -88,6 +101,16 @@ mod tests {
         assert!(worst_rel <= 1.0e-14, "worst relative error {worst_rel:e}");
         for tiny in [1.0e-300, 1.0e-20, 1.0e-9, -3.0e-5] {
             assert!(ulps(tanh(tiny), libm::tanh(tiny)) <= 1, "{tiny:e}");
+        }
+    }
+
+    #[test]
+    fn tanh_near_gives_tanhs_bits_below_its_bound() {
+        for i in 0..=100_000 {
+            let x = i as f64 * (TANH_NEAR / 100_000.0) * 0.999_999;
+            for x in [x, -x] {
+                assert_eq!(tanh_near(x).to_bits(), tanh(x).to_bits(), "{x:e}");
+            }
         }
     }
 

@@ -378,8 +378,11 @@ impl ChainModel {
         let v = &v[..len];
         let (slope, inv_m, inv_v_eps) = (cc.slope_force[class], cc.inv_mass[class], self.inv_v_eps);
         // Running, every node's tanh is exactly ±1: then the sign alone (same bits, less
-        // work); at low speed, the branch-free tanh. Both loops vectorise.
+        // work); creeping, every node's tanh is its polynomial near 0 (no exp, no division);
+        // in between, the branch-free tanh. The loops vectorise.
         let all_saturated = v.iter().fold(true, |all, &q| all & ((q * inv_v_eps).abs() > 20.0));
+        let all_near = !all_saturated
+            && v.iter().fold(true, |all, &q| all & ((q * inv_v_eps).abs() < vecmath::TANH_NEAR));
         if self.polynomial {
             let (a, g_mf_cos) = (cc.friction[class], cc.g_mf_cos[class]);
             let (b, c, d) = (self.b, self.c, self.d);
@@ -393,6 +396,10 @@ impl ChainModel {
                 for i in 0..len {
                     dv[i] = node(net(i), v[i], f64::copysign(1.0, v[i]));
                 }
+            } else if all_near {
+                for i in 0..len {
+                    dv[i] = node(net(i), v[i], vecmath::tanh_near(v[i] * inv_v_eps));
+                }
             } else {
                 for i in 0..len {
                     dv[i] = node(net(i), v[i], vecmath::tanh(v[i] * inv_v_eps));
@@ -405,6 +412,10 @@ impl ChainModel {
             if all_saturated {
                 for i in 0..len {
                     dv[i] = node(net(i), f64::copysign(1.0, v[i]));
+                }
+            } else if all_near {
+                for i in 0..len {
+                    dv[i] = node(net(i), vecmath::tanh_near(v[i] * inv_v_eps));
                 }
             } else {
                 for i in 0..len {
