@@ -51,6 +51,8 @@ pub struct Simulation {
     /// The stage inputs at the last substep's end, which the next substep starts from, while no
     /// command has changed what they depend on (the faults and the load).
     next_stage: Option<StageInputs>,
+    /// Which classes of fault the table holds, for the checks each substep skips without them.
+    fault_classes: FaultClasses,
     v_ref: f64,
 }
 
@@ -116,6 +118,7 @@ impl Simulation {
             substeps_per_tick: params.substeps_per_tick(),
             substeps_per_sample: sample_ns / h_ns,
             next_stage: None,
+            fault_classes: FaultClasses::of(&state.faults),
             v_ref: params.reference_speed_m_s(),
             state,
             params,
@@ -202,7 +205,16 @@ impl Simulation {
             friction_lower: self.params.resistance.friction_a + f.effect(FaultKind::LowerGutterDust, t_ns),
             material_kg_per_m: self.params.material.mass_kg_per_m
                 + f.effect(FaultKind::MaterialOverload, t_ns),
-            chain_faults: ChainFaults::at(f, t_ns, &self.plant.chain, self.h_ns as f64 * 1.0e-9),
+            chain_faults: self.chain_faults(t_ns),
+        }
+    }
+
+    /// The chain faults at `t_ns` (none without a chain fault in the table).
+    fn chain_faults(&self, t_ns: u64) -> ChainFaults {
+        if self.fault_classes.chain {
+            ChainFaults::at(&self.state.faults, t_ns, &self.plant.chain, self.h_ns as f64 * 1.0e-9)
+        } else {
+            ChainFaults::default()
         }
     }
 
@@ -233,7 +245,11 @@ impl Simulation {
             let (u_s, k) = self.requested(d, now_ns);
             u_s && k && s.trips[d].is_none()
         });
-        contactor_faults::contacts(&s.faults, now_ns, commanded, s.contacts_closed)
+        if self.fault_classes.contactor {
+            contactor_faults::contacts(&s.faults, now_ns, commanded, s.contacts_closed)
+        } else {
+            commanded
+        }
     }
 
     /// Whether each drive conducts (contacts closed, breaker closed, no e-stop), and per axis
@@ -268,6 +284,9 @@ impl Simulation {
                 self.outputs.verdicts[i] = v;
                 self.outputs.verdict_count = i + 1;
             }
+        }
+        if !inputs.commands.is_empty() {
+            self.fault_classes = FaultClasses::of(&self.state.faults);
         }
         let t0 = self.now_ns();
         for s in 0..u64::from(self.substeps_per_tick) {
@@ -333,7 +352,11 @@ impl Simulation {
             sigma[Channel::Mgp as usize] = f.effect(FaultKind::MgpTransducer, t_end);
             sigma[Channel::Mgn as usize] = f.effect(FaultKind::MgnTransducer, t_end);
             sigma[Channel::Vn as usize] = f.effect(FaultKind::VnTransducer, t_end);
-            let channel_faults = transducer_faults::at(f, t_end);
+            let channel_faults = if self.fault_classes.transducer {
+                transducer_faults::at(f, t_end)
+            } else {
+                Default::default()
+            };
             self.transducers.sample_faulty(&truth, &sigma, &channel_faults, t_end);
         }
     }
@@ -432,6 +455,7 @@ impl Simulation {
         let now = self.now_ns();
         let (drive_on, _) = self.conduction(now);
         let truth = self.truth();
+        let chain_faults = self.chain_faults(now);
         let o = &mut self.outputs;
         let st = &self.state;
         o.tick = st.tick.saturating_sub(1);
@@ -451,7 +475,6 @@ impl Simulation {
             } && !st.estop;
         }
         let chain = &st.x[Plant::chain_offset()..];
-        let chain_faults = ChainFaults::at(&st.faults, now, &self.plant.chain, self.h_ns as f64 * 1.0e-9);
         let (fmax, fmin) = if chain_faults.is_none() {
             self.plant.chain.spring_force_range(chain)
         } else {
@@ -675,5 +698,26 @@ impl Simulation {
     pub fn total_resistance_n(&self) -> f64 {
         let st = self.stage_at(self.now_ns(), self.state.conducted);
         self.plant.chain.total_resistance(&self.state.x[Plant::chain_offset()..], &st)
+    }
+}
+
+/// Which classes of fault a table holds: they change only with a command, so each is one flag
+/// per tick, and a substep without a fault of a class skips its checks.
+#[derive(Debug, Clone, Copy, Default)]
+struct FaultClasses {
+    chain: bool,
+    contactor: bool,
+    transducer: bool,
+}
+
+impl FaultClasses {
+    fn of(table: &crate::fault::FaultTable) -> Self {
+        use FaultKind::*;
+        let holds = |kinds: &[FaultKind]| kinds.iter().any(|&k| table.get(k).is_some());
+        Self {
+            chain: holds(&[ChainBreak, ChainJam]),
+            contactor: holds(&[ContactorWelded, ContactorFailedOpen]),
+            transducer: holds(&[SensorStuck, SensorBias, SensorDrift, SensorDropout, SensorSpikes]),
+        }
     }
 }
