@@ -3,7 +3,7 @@
 //! it. Both are the same IEEE-754 operations in the same order (no FMA: Rust never contracts
 //! a·b + c), so they give the same bits; only the width of the vectorised loops differs.
 
-use crate::plant::{Plant, PlantSignals, StageInputs};
+use crate::plant::{Plant, PlantSignals, Stage, StageInputs};
 
 /// RK4 work vectors, allocated once.
 #[derive(Debug, Clone)]
@@ -59,7 +59,7 @@ impl Lanes {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: `Avx2` is only made by `detect`, after the CPU reported AVX2.
             Self::Avx2 => unsafe { step_avx2(plant, x, s, h, st) },
-            _ => step(x, s, h, st, |x, dx, s| derivatives(plant, x, dx, s)),
+            _ => step(plant, x, s, h, st, |x, dx, s| derivatives(plant, x, dx, s)),
         }
     }
 }
@@ -67,16 +67,16 @@ impl Lanes {
 /// The plant's derivative, out of line: one copy of its code that the four calls of a step share
 /// (inlined four times, the step's code outgrew the instruction cache).
 #[inline(never)]
-fn derivatives(plant: &Plant, x: &[f64], dx: &mut [f64], s: &StageInputs) -> PlantSignals {
-    plant.derivatives(x, dx, s)
+fn derivatives(plant: &Plant, x: &[f64], dx: &mut [f64], s: &Stage<'_>) -> PlantSignals {
+    plant.stage_derivatives(x, dx, s)
 }
 
 /// [`derivatives`] built with AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline(never)]
-fn derivatives_avx2(plant: &Plant, x: &[f64], dx: &mut [f64], s: &StageInputs) -> PlantSignals {
-    plant.derivatives(x, dx, s)
+fn derivatives_avx2(plant: &Plant, x: &[f64], dx: &mut [f64], s: &Stage<'_>) -> PlantSignals {
+    plant.stage_derivatives(x, dx, s)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -89,19 +89,21 @@ fn step_avx2(
     st: [&StageInputs; 3],
 ) -> Option<PlantSignals> {
     // The closure inherits AVX2, so it may call the AVX2 build.
-    step(x, s, h, st, |x, dx, s| derivatives_avx2(plant, x, dx, s))
+    step(plant, x, s, h, st, |x, dx, s| derivatives_avx2(plant, x, dx, s))
 }
 
 /// Classical RK4 over the three distinct stage times, then the step-end derivative. A state that
 /// is no longer finite is left for the caller to quarantine.
 #[inline(always)]
 fn step(
+    plant: &Plant,
     x: &mut Vec<f64>,
     s: &mut Scratch,
     h: f64,
     st: [&StageInputs; 3],
-    derivatives: impl Fn(&[f64], &mut [f64], &StageInputs) -> PlantSignals,
+    derivatives: impl Fn(&[f64], &mut [f64], &Stage<'_>) -> PlantSignals,
 ) -> Option<PlantSignals> {
+    let (mid, end) = (plant.stage(st[1]), plant.stage(st[2]));
     let [k1, k2, k3, k4] = &mut s.k;
     let tmp = &mut s.tmp;
     // Zipped slices, so that the combinations need no bounds checks and vectorise.
@@ -111,11 +113,11 @@ fn step(
         }
     };
     euler(tmp, x, k1, 0.5 * h);
-    derivatives(tmp, k2, st[1]);
+    derivatives(tmp, k2, &mid);
     euler(tmp, x, k2, 0.5 * h);
-    derivatives(tmp, k3, st[1]);
+    derivatives(tmp, k3, &mid);
     euler(tmp, x, k3, h);
-    derivatives(tmp, k4, st[2]);
+    derivatives(tmp, k4, &end);
     let sixth = h / 6.0;
     for (((((n, &x), &a), &b), &c), &d) in tmp.iter_mut().zip(&**x).zip(&*k1).zip(&*k2).zip(&*k3).zip(&*k4) {
         *n = x + sixth * (a + 2.0 * b + 2.0 * c + d);
@@ -125,5 +127,5 @@ fn step(
         return None;
     }
     std::mem::swap(x, tmp);
-    Some(derivatives(x, k1, st[2]))
+    Some(derivatives(x, k1, &end))
 }

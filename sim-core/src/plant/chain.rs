@@ -36,7 +36,7 @@ pub struct ChainModel {
 
 /// Masses and forces shared by all nodes of a class (upper, lower, sprocket).
 #[derive(Debug, Clone, Copy, Default)]
-struct ClassConstants {
+pub struct ClassConstants {
     inv_mass: [f64; 3],
     g_mf_cos: [f64; 3],
     friction: [f64; 3],
@@ -222,7 +222,7 @@ impl ChainModel {
 
     /// Per-class constants at this stage's loading: the node classes share their masses, so
     /// the hot loop needs no division per node.
-    fn class_constants(&self, s: &StageInputs) -> ClassConstants {
+    pub fn class_constants(&self, s: &StageInputs) -> ClassConstants {
         let material = s.k_z * self.mass_coefficient * s.material_kg_per_m;
         let mut c = ClassConstants::default();
         for (k, place) in [Place::Upper, Place::Lower, Place::Sprocket].into_iter().enumerate() {
@@ -244,11 +244,18 @@ impl ChainModel {
 
     /// Chain derivatives: `chain` = [v_0..v_2N−1, F_0..F_2N−1].
     #[inline(always)]
-    pub fn derivatives(&self, chain: &[f64], d: &mut [f64], drive_force: [f64; DRIVES], s: &StageInputs) {
+    /// `cc` is [`Self::class_constants`] of `s`, computed once per stage time.
+    pub fn derivatives(
+        &self,
+        chain: &[f64],
+        d: &mut [f64],
+        drive_force: [f64; DRIVES],
+        s: &StageInputs,
+        cc: &ClassConstants,
+    ) {
         let m = self.nodes();
         let (v, f) = chain.split_at(m);
         let (dv, df) = d.split_at_mut(m);
-        let cc = self.class_constants(s);
         let (k, cd) = (self.stiffness, self.damping);
         assert!(m >= 2 && v.len() == m && f.len() == m && dv.len() == m && df.len() == m);
         // Spring rates: the elastic force follows the stretch rate, taut or slack (when slack,
@@ -262,10 +269,10 @@ impl ChainModel {
         let faulted = s.chain_faults.breaks.iter().any(Option::is_some)
             || s.chain_faults.jams.iter().any(Option::is_some);
         match (self.slack, cd == 0.0 && !faulted) {
-            (false, true) => self.accelerate_undamped::<false>(dv, v, f, &cc, drive_force),
-            (true, true) => self.accelerate_undamped::<true>(dv, v, f, &cc, drive_force),
-            (false, false) => self.accelerate_damped::<false>(dv, v, f, &cc, drive_force, &s.chain_faults),
-            (true, false) => self.accelerate_damped::<true>(dv, v, f, &cc, drive_force, &s.chain_faults),
+            (false, true) => self.accelerate_undamped::<false>(dv, v, f, cc, drive_force),
+            (true, true) => self.accelerate_undamped::<true>(dv, v, f, cc, drive_force),
+            (false, false) => self.accelerate_damped::<false>(dv, v, f, cc, drive_force, &s.chain_faults),
+            (true, false) => self.accelerate_damped::<true>(dv, v, f, cc, drive_force, &s.chain_faults),
         }
     }
 

@@ -69,6 +69,15 @@ impl StageInputs {
     }
 }
 
+/// A stage's inputs with what the derivative derives from them alone (the chain's per-class
+/// masses and forces), computed once per stage time: two RK4 stages share the midpoint, and the
+/// step's last stage is the next one's first.
+#[derive(Debug, Clone, Copy)]
+pub struct Stage<'a> {
+    pub inputs: &'a StageInputs,
+    chain_classes: chain::ClassConstants,
+}
+
 /// Instantaneous signals of the plant, computed from a state at a step boundary.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct PlantSignals {
@@ -113,10 +122,21 @@ impl Plant {
         DRIVES * STATES_PER_DRIVE
     }
 
+    /// The stage of `inputs`, for [`Self::stage_derivatives`].
+    pub fn stage<'a>(&self, inputs: &'a StageInputs) -> Stage<'a> {
+        Stage { inputs, chain_classes: self.chain.class_constants(inputs) }
+    }
+
     /// dx/dt at one RK4 stage, and the plant's signals at `x` (which the step end needs: the
     /// derivative at a step's end is the next step's first stage, so they come for free).
-    #[inline(always)]
     pub fn derivatives(&self, x: &[f64], dx: &mut [f64], s: &StageInputs) -> PlantSignals {
+        self.stage_derivatives(x, dx, &self.stage(s))
+    }
+
+    /// [`Self::derivatives`] at a prepared stage.
+    #[inline(always)]
+    pub fn stage_derivatives(&self, x: &[f64], dx: &mut [f64], stage: &Stage<'_>) -> PlantSignals {
+        let s = stage.inputs;
         let (sin_t, cos_t) = s.supply_sin_cos;
         let u_m = supply::peak_phase_voltage(s.line_voltage_v);
         let nodes = self.chain.nodes();
@@ -128,14 +148,18 @@ impl Plant {
         // one drive at a time.
         let u = |d: usize| supply::space_vector(sin_t, cos_t, u_m, s.phase_scale[d]);
         let u = [u(0), u(1), u(2)];
-        let stage = drive_lanes::DriveStage {
+        let drive_stage = drive_lanes::DriveStage {
             u: [drive_lanes::per_drive(|d| u[d][0]), drive_lanes::per_drive(|d| u[d][1])],
             conducts: [0, 1].map(|axis| drive_lanes::per_drive_flag(|d| s.conducts[d][axis])),
             v_sprocket: drive_lanes::per_drive(|d| v[self.chain.sprocket_node(d)]),
             radius_m: drive_lanes::per_drive(|d| radius[Self::sprocket_of(d)]),
         };
-        let rates =
-            drive_lanes::derivatives(&self.motor, &self.drivetrain, &drive_lanes::gather(drives), &stage);
+        let rates = drive_lanes::derivatives(
+            &self.motor,
+            &self.drivetrain,
+            &drive_lanes::gather(drives),
+            &drive_stage,
+        );
         let mut out = PlantSignals::default();
         for d in 0..DRIVES {
             let o = d * STATES_PER_DRIVE;
@@ -149,7 +173,7 @@ impl Plant {
         let f = rates.chain_force_n;
         let sprocket_force = [f[0], f[1], f[2]];
         let (d_chain, d_angles) = dx[Self::chain_offset()..].split_at_mut(2 * nodes);
-        self.chain.derivatives(chain, d_chain, sprocket_force, s);
+        self.chain.derivatives(chain, d_chain, sprocket_force, s, &stage.chain_classes);
         if self.sprocket.enabled() {
             // Each sprocket turns as the chain leaves it: dα/dt = v_b/(r·cos θ).
             for (k, node) in [(sprocket::TAIL, 0), (sprocket::HEAD, self.chain.head_node())] {
