@@ -195,11 +195,22 @@ impl ChainModel {
         // Four running extremes, merged at the end: a finite state has no NaN and no −0 force,
         // so the order does not change the result, and the loop vectorises.
         let (mut max, mut min) = ([f64::NEG_INFINITY; 4], [f64::INFINITY; 4]);
-        for j in 0..m - 1 {
+        // Whole groups of four, lane by lane (an index modulo 4 kept the loop scalar), then the
+        // rest before the segment that wraps.
+        let groups = (m - 1) / 4;
+        for g in 0..groups {
+            let j = 4 * g;
+            let t =
+                [force(j, v[j + 1]), force(j + 1, v[j + 2]), force(j + 2, v[j + 3]), force(j + 3, v[j + 4])];
+            for lane in 0..4 {
+                max[lane] = if t[lane] > max[lane] { t[lane] } else { max[lane] };
+                min[lane] = if t[lane] < min[lane] { t[lane] } else { min[lane] };
+            }
+        }
+        for j in 4 * groups..m - 1 {
             let t = force(j, v[j + 1]);
-            let lane = j % 4;
-            max[lane] = if t > max[lane] { t } else { max[lane] };
-            min[lane] = if t < min[lane] { t } else { min[lane] };
+            max[0] = if t > max[0] { t } else { max[0] };
+            min[0] = if t < min[0] { t } else { min[0] };
         }
         let t = force(m - 1, v[0]);
         let max = max.iter().fold(t, |a, &b| a.max(b));
