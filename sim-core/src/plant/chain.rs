@@ -36,7 +36,7 @@ pub struct ChainModel {
 
 /// Masses and forces shared by all nodes of a class (upper, lower, sprocket).
 #[derive(Debug, Clone, Copy, Default)]
-struct ClassConstants {
+pub struct ClassConstants {
     inv_mass: [f64; 3],
     g_mf_cos: [f64; 3],
     friction: [f64; 3],
@@ -173,23 +173,44 @@ impl ChainModel {
     /// The largest and smallest segment force of a chain state (N), as [`Self::spring_force`]
     /// gives them, in one pass without the loop's index wrap inside.
     pub fn spring_force_range(&self, chain: &[f64]) -> (f64, f64) {
-        if self.slack { self.force_range::<true>(chain) } else { self.force_range::<false>(chain) }
+        match (self.slack, self.damping == 0.0) {
+            (false, false) => self.force_range::<false, false>(chain),
+            (false, true) => self.force_range::<false, true>(chain),
+            (true, false) => self.force_range::<true, false>(chain),
+            (true, true) => self.force_range::<true, true>(chain),
+        }
     }
 
-    fn force_range<const SLACK: bool>(&self, chain: &[f64]) -> (f64, f64) {
+    /// `UNDAMPED`: a segment's force is its state's alone (f + 0·Δv is f for a finite state, as
+    /// in the chain's derivative), so the speeds need not be read.
+    fn force_range<const SLACK: bool, const UNDAMPED: bool>(&self, chain: &[f64]) -> (f64, f64) {
         let m = self.nodes();
         let (v, f) = chain.split_at(m);
         let (v, f) = (&v[..m], &f[..m]);
         let cd = self.damping;
-        let force = |j: usize, next: f64| segment_force::<SLACK>(f[j], cd * (next - v[j]));
+        let force = |j: usize, next: f64| {
+            let damping_term = if UNDAMPED { 0.0 } else { cd * (next - v[j]) };
+            segment_force::<SLACK>(f[j], damping_term)
+        };
         // Four running extremes, merged at the end: a finite state has no NaN and no −0 force,
         // so the order does not change the result, and the loop vectorises.
         let (mut max, mut min) = ([f64::NEG_INFINITY; 4], [f64::INFINITY; 4]);
-        for j in 0..m - 1 {
+        // Whole groups of four, lane by lane (an index modulo 4 kept the loop scalar), then the
+        // rest before the segment that wraps.
+        let groups = (m - 1) / 4;
+        for g in 0..groups {
+            let j = 4 * g;
+            let t =
+                [force(j, v[j + 1]), force(j + 1, v[j + 2]), force(j + 2, v[j + 3]), force(j + 3, v[j + 4])];
+            for lane in 0..4 {
+                max[lane] = if t[lane] > max[lane] { t[lane] } else { max[lane] };
+                min[lane] = if t[lane] < min[lane] { t[lane] } else { min[lane] };
+            }
+        }
+        for j in 4 * groups..m - 1 {
             let t = force(j, v[j + 1]);
-            let lane = j % 4;
-            max[lane] = if t > max[lane] { t } else { max[lane] };
-            min[lane] = if t < min[lane] { t } else { min[lane] };
+            max[0] = if t > max[0] { t } else { max[0] };
+            min[0] = if t < min[0] { t } else { min[0] };
         }
         let t = force(m - 1, v[0]);
         let max = max.iter().fold(t, |a, &b| a.max(b));
@@ -212,7 +233,7 @@ impl ChainModel {
 
     /// Per-class constants at this stage's loading: the node classes share their masses, so
     /// the hot loop needs no division per node.
-    fn class_constants(&self, s: &StageInputs) -> ClassConstants {
+    pub fn class_constants(&self, s: &StageInputs) -> ClassConstants {
         let material = s.k_z * self.mass_coefficient * s.material_kg_per_m;
         let mut c = ClassConstants::default();
         for (k, place) in [Place::Upper, Place::Lower, Place::Sprocket].into_iter().enumerate() {
@@ -234,11 +255,18 @@ impl ChainModel {
 
     /// Chain derivatives: `chain` = [v_0..v_2N−1, F_0..F_2N−1].
     #[inline(always)]
-    pub fn derivatives(&self, chain: &[f64], d: &mut [f64], drive_force: [f64; DRIVES], s: &StageInputs) {
+    /// `cc` is [`Self::class_constants`] of `s`, computed once per stage time.
+    pub fn derivatives(
+        &self,
+        chain: &[f64],
+        d: &mut [f64],
+        drive_force: [f64; DRIVES],
+        s: &StageInputs,
+        cc: &ClassConstants,
+    ) {
         let m = self.nodes();
         let (v, f) = chain.split_at(m);
         let (dv, df) = d.split_at_mut(m);
-        let cc = self.class_constants(s);
         let (k, cd) = (self.stiffness, self.damping);
         assert!(m >= 2 && v.len() == m && f.len() == m && dv.len() == m && df.len() == m);
         // Spring rates: the elastic force follows the stretch rate, taut or slack (when slack,
@@ -252,10 +280,10 @@ impl ChainModel {
         let faulted = s.chain_faults.breaks.iter().any(Option::is_some)
             || s.chain_faults.jams.iter().any(Option::is_some);
         match (self.slack, cd == 0.0 && !faulted) {
-            (false, true) => self.accelerate_undamped::<false>(dv, v, f, &cc, drive_force),
-            (true, true) => self.accelerate_undamped::<true>(dv, v, f, &cc, drive_force),
-            (false, false) => self.accelerate_damped::<false>(dv, v, f, &cc, drive_force, &s.chain_faults),
-            (true, false) => self.accelerate_damped::<true>(dv, v, f, &cc, drive_force, &s.chain_faults),
+            (false, true) => self.accelerate_undamped::<false>(dv, v, f, cc, drive_force),
+            (true, true) => self.accelerate_undamped::<true>(dv, v, f, cc, drive_force),
+            (false, false) => self.accelerate_damped::<false>(dv, v, f, cc, drive_force, &s.chain_faults),
+            (true, false) => self.accelerate_damped::<true>(dv, v, f, cc, drive_force, &s.chain_faults),
         }
     }
 
@@ -368,8 +396,11 @@ impl ChainModel {
         let v = &v[..len];
         let (slope, inv_m, inv_v_eps) = (cc.slope_force[class], cc.inv_mass[class], self.inv_v_eps);
         // Running, every node's tanh is exactly ±1: then the sign alone (same bits, less
-        // work); at low speed, the branch-free tanh. Both loops vectorise.
+        // work); creeping, every node's tanh is its polynomial near 0 (no exp, no division);
+        // in between, the branch-free tanh. The loops vectorise.
         let all_saturated = v.iter().fold(true, |all, &q| all & ((q * inv_v_eps).abs() > 20.0));
+        let all_near = !all_saturated
+            && v.iter().fold(true, |all, &q| all & ((q * inv_v_eps).abs() < vecmath::TANH_NEAR));
         if self.polynomial {
             let (a, g_mf_cos) = (cc.friction[class], cc.g_mf_cos[class]);
             let (b, c, d) = (self.b, self.c, self.d);
@@ -383,6 +414,10 @@ impl ChainModel {
                 for i in 0..len {
                     dv[i] = node(net(i), v[i], f64::copysign(1.0, v[i]));
                 }
+            } else if all_near {
+                for i in 0..len {
+                    dv[i] = node(net(i), v[i], vecmath::tanh_near(v[i] * inv_v_eps));
+                }
             } else {
                 for i in 0..len {
                     dv[i] = node(net(i), v[i], vecmath::tanh(v[i] * inv_v_eps));
@@ -395,6 +430,10 @@ impl ChainModel {
             if all_saturated {
                 for i in 0..len {
                     dv[i] = node(net(i), f64::copysign(1.0, v[i]));
+                }
+            } else if all_near {
+                for i in 0..len {
+                    dv[i] = node(net(i), vecmath::tanh_near(v[i] * inv_v_eps));
                 }
             } else {
                 for i in 0..len {
