@@ -33,6 +33,7 @@ fn bench(c: &mut Criterion) {
         friction_lower: 0.3,
         material_kg_per_m: 461.54,
         chain_faults: Default::default(),
+        gear_wear: [0.0; 3],
     };
     c.bench_function("baseline: one plant derivative", |b| {
         b.iter(|| {

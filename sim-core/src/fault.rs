@@ -48,10 +48,13 @@ pub enum FaultKind {
     SensorDropout,
     /// TP: spikes on a channel, magnitude = their height (per unit of its reference).
     SensorSpikes,
+    /// GW: a drive's gears worn, magnitude = the tooth-mesh torque ripple's amplitude as a
+    /// fraction of the gearbox's output torque.
+    GearWear,
 }
 
 /// Number of fault kinds (slots in the active-fault table).
-pub const FAULT_KINDS: usize = 17;
+pub const FAULT_KINDS: usize = 18;
 
 /// One catalogue entry: id, name, target, unit and default magnitude.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -221,6 +224,17 @@ pub const CATALOGUE: [FaultInfo; FAULT_KINDS] = [
         magnitude_unit: "spike height, per unit of the channel's reference",
         default_magnitude: 1.0,
         magnitude_range: (0.0, 8.0),
+    },
+    FaultInfo {
+        kind: FaultKind::GearWear,
+        id: "GW",
+        name: "gear wear (torque ripple at the tooth-mesh frequency)",
+        target: TargetKind::Drives,
+        // A fraction of the transmitted torque (docs/model.md §13, "Gear wear"): beyond 0.5 the
+        // mesh would unload at every tooth, which takes backlash and impacts to model.
+        magnitude_unit: "ripple amplitude, fraction of the gearbox output torque",
+        default_magnitude: 0.1,
+        magnitude_range: (0.0, 0.5),
     },
 ];
 
@@ -535,6 +549,9 @@ mod parse_tests {
         // The paper's faults keep their labels, and PL/PS on every drive too.
         assert_eq!(specs_label(&parse_fault_arg("U6+U2+PL").unwrap()), "U2+U6+PL");
         assert_eq!(parse_fault_arg("PL:d0").unwrap()[0].label(), "PL:d0");
+        let gw = parse_fault_arg("GW:d1=0.2@10s").unwrap()[0];
+        assert_eq!((gw.kind, gw.drive_mask, gw.magnitude), (FaultKind::GearWear, 0b10, 0.2));
+        assert_eq!((gw.label(), gw.activation.onset_ns), ("GW:d1".to_string(), 10_000_000_000));
     }
 
     #[test]
@@ -544,6 +561,9 @@ mod parse_tests {
             ("CB@1s", "CB needs a target: upper|lower|both"),
             ("U2:d0", "U2 takes no target (got `d0`)"),
             ("KW:d7", "KW target `d7` invalid: expected d<drives>"),
+            ("GW:d7", "GW target `d7` invalid: expected d<drives>"),
+            ("GW:v_n", "GW target `v_n` invalid: expected d<drives>"),
+            ("GW:d1=0.6", "GW magnitude 0.6 out of range: allowed 0 ≤ x ≤ 0.5"),
             ("TS:speed", "TS target `speed` invalid: expected a channel"),
             ("TB:v_n=lots", "TB magnitude `lots` is not a number"),
             ("TB:v_n=9", "TB magnitude 9 out of range: allowed -8 ≤ x ≤ 8"),

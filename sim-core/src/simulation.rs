@@ -7,6 +7,7 @@ use crate::integrator::{Lanes, Scratch};
 use crate::outputs::{MAX_COMMANDS_PER_TICK, OperatorCommand, Outputs};
 use crate::params::Params;
 use crate::plant::chain_faults::ChainFaults;
+use crate::plant::gear_wear;
 use crate::plant::{AUX_DRIVE, DRIVES, Plant, PlantSignals, STATES_PER_DRIVE, StageInputs, W_M, supply};
 use crate::profile::Ramp;
 use crate::rms::SlidingRms;
@@ -199,6 +200,7 @@ impl Simulation {
             material_kg_per_m: self.params.material.mass_kg_per_m
                 + f.effect(FaultKind::MaterialOverload, t_ns),
             chain_faults: ChainFaults::at(f, t_ns, &self.plant.chain, self.h_ns as f64 * 1.0e-9),
+            gear_wear: gear_wear::amplitudes(f, t_ns),
         }
     }
 

@@ -102,9 +102,12 @@ fn state_scale(i: usize, nodes: usize) -> f64 {
 }
 
 fn scaled_error(x: &[f64], reference: &[f64]) -> f64 {
-    let nodes = (x.len() - 30) / 2;
+    // 30 drive states, N speeds, N forces, then the two sprocket angles, which nothing reads
+    // here (no polygon effect, no gear wear): left out.
+    let nodes = (x.len() - 32) / 2;
     x.iter()
         .zip(reference)
+        .take(30 + 2 * nodes)
         .enumerate()
         .map(|(i, (a, b))| (a - b).abs() / state_scale(i, nodes))
         .fold(0.0, f64::max)

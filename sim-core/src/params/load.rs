@@ -40,7 +40,7 @@ const SECTIONS: [&str; 14] = [
 /// means what the built-in default says (the paper's model: no slack chain, no polygon effect),
 /// so older files keep loading.
 const OPTIONAL_SECTIONS: [&str; 1] = ["sprocket"];
-const OPTIONAL_FIELDS: [(&str, &str); 1] = [("chain", "slack")];
+const OPTIONAL_FIELDS: [(&str, &str); 2] = [("chain", "slack"), ("gearbox", "mesh_teeth")];
 
 /// Loads `path`, applies `overrides` (`section.key=value`, TOML values) and validates the result.
 pub fn load_params(path: &Path, overrides: &[String]) -> Result<Params, ConfigError> {
@@ -380,6 +380,7 @@ mod tests {
     fn a_file_without_the_newer_fields_means_no_slack_and_no_polygon() {
         let old = DEFAULT_TOML
             .replace("slack = false", "")
+            .replace("mesh_teeth = 57", "")
             .replace("[sprocket]", "")
             .replace("teeth = 7", "")
             .replace("polygon = false", "");

@@ -114,6 +114,9 @@ pub struct Gearbox {
     pub efficiency_smoothing_torque_nm: f64,
     pub sprocket_radius_m: f64,
     pub sprocket_inertia_kg_m2: f64,
+    /// Teeth of the gear on the sprocket shaft (the output stage's wheel): its tooth-mesh
+    /// frequency is `mesh_teeth`·ω_s/2π, where gear wear (GW) puts its torque ripple.
+    pub mesh_teeth: u32,
 }
 
 /// Elastic chain loop of 2N nodes (docs/model.md §6–7).

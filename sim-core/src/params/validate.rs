@@ -118,6 +118,7 @@ impl Params {
         )?;
         c.real("gearbox.sprocket_radius_m", g.sprocket_radius_m, 0.01, 2.0, false)?;
         c.real("gearbox.sprocket_inertia_kg_m2", g.sprocket_inertia_kg_m2, 0.01, 1000.0, false)?;
+        c.int("gearbox.mesh_teeth", g.mesh_teeth, 10, 200)?;
 
         let ch = &self.chain;
         c.real("chain.length_m", ch.length_m, 1.0, 1000.0, false)?;
@@ -167,6 +168,16 @@ impl Params {
             n.substep_us.to_string(),
             per_cycle.fract() == 0.0 && (1.0e9 % s.frequency_hz) == 0.0,
             "one supply cycle must be a whole number of substeps (e.g. 500 at 50 Hz)",
+        )?;
+        // The gear mesh's period at the reference speed, 2π·i/(z_m·ω_sn), must span 8 substeps
+        // or more, so that RK4 resolves gear wear's ripple (docs/model.md §13, "Gear wear").
+        let mesh_period_ns =
+            2.0e9 * std::f64::consts::PI * g.ratio / (f64::from(g.mesh_teeth) * self.motor.rated_speed_rad_s);
+        c.rule(
+            "gearbox.mesh_teeth",
+            g.mesh_teeth.to_string(),
+            mesh_period_ns >= 8.0 * h_ns,
+            "a mesh period at the rated speed of 8 substeps or more (fewer teeth, or a smaller numerics.substep_us)",
         )?;
         let sample_ns = 1.0e9 / t.sample_rate_hz;
         c.rule(

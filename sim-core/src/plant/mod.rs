@@ -4,6 +4,7 @@
 mod chain;
 pub mod chain_faults;
 mod drivetrain;
+pub mod gear_wear;
 pub mod motor;
 pub mod sprocket;
 pub mod supply;
@@ -47,6 +48,8 @@ pub struct StageInputs {
     pub material_kg_per_m: f64,
     /// Chain breaks and jams (CB, CJ) in force; none when healthy.
     pub chain_faults: chain_faults::ChainFaults,
+    /// Per drive, gear wear's (GW) ripple amplitude a: 0 when healthy.
+    pub gear_wear: [f64; DRIVES],
 }
 
 impl StageInputs {
@@ -65,6 +68,7 @@ impl StageInputs {
             && f(self.material_kg_per_m, other.material_kg_per_m)
             // Breaks and jams change by whole steps (onset, ramp): equality suffices here.
             && self.chain_faults == other.chain_faults
+            && (0..DRIVES).all(|d| f(self.gear_wear[d], other.gear_wear[d]))
     }
 }
 
@@ -85,6 +89,7 @@ pub struct Plant {
     pub drivetrain: DrivetrainModel,
     pub chain: ChainModel,
     pub sprocket: SprocketModel,
+    pub gear_mesh: gear_wear::GearMesh,
 }
 
 impl Plant {
@@ -94,10 +99,11 @@ impl Plant {
             drivetrain: DrivetrainModel::new(p),
             chain: ChainModel::new(p),
             sprocket: SprocketModel::new(p),
+            gear_mesh: gear_wear::GearMesh::new(p),
         }
     }
 
-    /// Length of the state vector: 30 + 4N, and the two sprocket angles with the polygon effect.
+    /// Length of the state vector: 30 + 4N, and the two sprocket angles.
     pub fn state_len(&self) -> usize {
         self.sprocket_offset() + self.sprocket.states()
     }
@@ -133,7 +139,13 @@ impl Plant {
             out.motor[d] = self.motor.derivatives(&xs[..6], xs[W_M], u, s.conducts[d], dpsi);
             let v_b = v[self.chain.sprocket_node(d)];
             let r = radius[Self::sprocket_of(d)];
-            let mech = self.drivetrain.derivatives(xs, out.motor[d].torque_nm, v_b, r);
+            let mut mech = self.drivetrain.derivatives(xs, out.motor[d].torque_nm, v_b, r);
+            if s.gear_wear[d] != 0.0 {
+                // Gear wear (GW): the output mesh's ripple on the torque into the sprocket.
+                let k = self.gear_mesh.torque_scale(s.gear_wear[d], angles[Self::sprocket_of(d)]);
+                mech.sprocket_torque_nm *= k;
+                mech.chain_force_n *= k;
+            }
             rest.copy_from_slice(&mech.d_state);
             sprocket_force[d] = mech.chain_force_n;
             out.shaft_torque_nm[d] = mech.shaft_torque_nm;
@@ -141,11 +153,9 @@ impl Plant {
         }
         let (d_chain, d_angles) = dx[Self::chain_offset()..].split_at_mut(2 * nodes);
         self.chain.derivatives(chain, d_chain, sprocket_force, s);
-        if self.sprocket.enabled() {
-            // Each sprocket turns as the chain leaves it: dα/dt = v_b/(r·cos θ).
-            for (k, node) in [(sprocket::TAIL, 0), (sprocket::HEAD, self.chain.head_node())] {
-                d_angles[k] = v[node] / radius[k];
-            }
+        // Each sprocket turns as the chain leaves it: dα/dt = v_b/r_eff (r without the polygon).
+        for (k, node) in [(sprocket::TAIL, 0), (sprocket::HEAD, self.chain.head_node())] {
+            d_angles[k] = v[node] / radius[k];
         }
         out
     }

@@ -15,7 +15,8 @@ pub struct SprocketModel {
     tooth_angle_rad: f64,
 }
 
-/// The two sprockets' angles follow the chain state: tail first, then head.
+/// The two sprockets' angles follow the chain state: tail first, then head. They are states
+/// whether the polygon effect is on or not: gear wear (GW) takes its mesh phase from them.
 pub const SPROCKET_ANGLES: usize = 2;
 pub const TAIL: usize = 0;
 pub const HEAD: usize = 1;
@@ -29,14 +30,14 @@ impl SprocketModel {
         }
     }
 
-    /// Whether the sprockets' angles are states (the polygon effect is on).
+    /// Whether the polygon effect is on (the sprockets' angles set their effective radius).
     pub fn enabled(&self) -> bool {
         self.enabled
     }
 
-    /// States this model adds: the two sprocket angles when on, none when off.
+    /// States this model adds: the two sprocket angles, with the polygon effect on or off.
     pub fn states(&self) -> usize {
-        if self.enabled { SPROCKET_ANGLES } else { 0 }
+        SPROCKET_ANGLES
     }
 
     /// The effective radius r·cos θ at sprocket angle `angle_rad`; θ runs from −π/z to π/z
