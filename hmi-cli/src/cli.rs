@@ -138,7 +138,7 @@ pub struct InjectArgs {
     /// Incipient fault: rise linearly over this time (`10s`); default: abrupt.
     #[arg(long)]
     pub ramp: Option<String>,
-    /// Drives a drive fault (PS, PL, KW, KO) acts on, e.g. `0` or `0,2` (default: all).
+    /// Drives a drive fault (PS, PL, KW, KO, GW) acts on, e.g. `0` or `0,2` (default: all).
     #[arg(long)]
     pub drives: Option<String>,
 }

@@ -15,7 +15,8 @@ use crate::transducers::CHANNELS;
 use serde::{Deserialize, Serialize};
 
 pub const MAGIC: [u8; 8] = *b"SCRREC\0\0";
-pub const FORMAT_VERSION: u32 = 2;
+/// Bumped when the header's [`Params`] or the records change shape (3: `gearbox.mesh_teeth`).
+pub const FORMAT_VERSION: u32 = 3;
 const FRAME_HEAD: usize = 4 + 8;
 /// The largest frame body a reader accepts (a corrupted length must not allocate gigabytes).
 pub const MAX_FRAME: usize = 64 << 20;

@@ -162,7 +162,15 @@ fn draw<DB: DrawingBackend>(fig: &Figure, root: &DrawingArea<DB, Shift>) -> Resu
             let alpha = if fig.thick || i == 0 { 1.0 } else { 0.75 };
             let style = colour(fig, i).mix(alpha).stroke_width(stroke);
             for seg in decimate(&run.table.t, &run.table.y[p], t0, t1, BUCKETS) {
-                chart.draw_series(LineSeries::new(seg, style)).map_err(e)?;
+                if stroke > 1 {
+                    // The bitmap backend joins a wide polyline's segments with unlimited miters:
+                    // a signal faster than the pixels (a mesh ripple) zig-zags between its bins'
+                    // minima and maxima and would spike far past its data. Lone segments have no joins.
+                    let pieces = seg.windows(2).map(|w| PathElement::new(vec![w[0], w[1]], style));
+                    chart.draw_series(pieces).map_err(e)?;
+                } else {
+                    chart.draw_series(LineSeries::new(seg, style)).map_err(e)?;
+                }
             }
         }
     }
