@@ -228,7 +228,7 @@ pub const CATALOGUE: [FaultInfo; FAULT_KINDS] = [
     FaultInfo {
         kind: FaultKind::GearWear,
         id: "GW",
-        name: "gear wear (torque ripple at the tooth-mesh frequency)",
+        name: "gear wear (tooth-mesh torque ripple)",
         target: TargetKind::Drives,
         // A fraction of the transmitted torque (docs/model.md §13, "Gear wear"): beyond 0.5 the
         // mesh would unload at every tooth, which takes backlash and impacts to model.

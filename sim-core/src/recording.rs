@@ -304,7 +304,7 @@ mod tests {
         f[8] = 7;
         assert_eq!(
             decode(&f).unwrap_err().to_string(),
-            "recording format version 7 at offset 8, this build reads version 2"
+            "recording format version 7 at offset 8, this build reads version 3"
         );
         assert_eq!(decode(b"nonsense").unwrap_err(), RecordingError::BadMagic);
         let f = sample_file();

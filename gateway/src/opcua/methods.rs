@@ -202,6 +202,14 @@ mod tests {
         let (code, why) = m.request(&[Variant::from("TS"), Variant::Double(0.5)]).unwrap_err();
         assert_eq!(code, StatusCode::BadInvalidArgument);
         assert!(why.starts_with("TS needs a target"), "{why}");
+        // Gear wear, the catalogue's last entry, by its string id and a drive.
+        let g = m.request(&[Variant::from("GW:d1"), Variant::Double(0.2)]).unwrap();
+        let mut want = HmiRequest { kind: HMI_INJECT_FAULT, ..Default::default() };
+        (want.u64_args[0], want.f64_args[0]) = (18, 0.2);
+        assert_eq!(g, want.on_drives(0b10));
+        let (code, why) = m.request(&[Variant::from("GW:v_n"), Variant::Double(0.2)]).unwrap_err();
+        assert_eq!(code, StatusCode::BadInvalidArgument);
+        assert!(why.starts_with("GW target `v_n` invalid"), "{why}");
     }
 
     #[test]
