@@ -15,7 +15,8 @@ use crate::transducers::CHANNELS;
 use serde::{Deserialize, Serialize};
 
 pub const MAGIC: [u8; 8] = *b"SCRREC\0\0";
-pub const FORMAT_VERSION: u32 = 2;
+/// Bumped when the header's [`Params`] or the records change shape (3: `gearbox.mesh_teeth`).
+pub const FORMAT_VERSION: u32 = 3;
 const FRAME_HEAD: usize = 4 + 8;
 /// The largest frame body a reader accepts (a corrupted length must not allocate gigabytes).
 pub const MAX_FRAME: usize = 64 << 20;
@@ -303,7 +304,7 @@ mod tests {
         f[8] = 7;
         assert_eq!(
             decode(&f).unwrap_err().to_string(),
-            "recording format version 7 at offset 8, this build reads version 2"
+            "recording format version 7 at offset 8, this build reads version 3"
         );
         assert_eq!(decode(b"nonsense").unwrap_err(), RecordingError::BadMagic);
         let f = sample_file();

@@ -5,6 +5,7 @@ mod chain;
 pub mod chain_faults;
 mod drive_lanes;
 mod drivetrain;
+pub mod gear_wear;
 pub mod motor;
 pub mod sprocket;
 pub mod supply;
@@ -48,6 +49,8 @@ pub struct StageInputs {
     pub material_kg_per_m: f64,
     /// Chain breaks and jams (CB, CJ) in force; none when healthy.
     pub chain_faults: chain_faults::ChainFaults,
+    /// Per drive, gear wear's (GW) ripple amplitude a: 0 when healthy.
+    pub gear_wear: [f64; DRIVES],
 }
 
 impl StageInputs {
@@ -66,6 +69,7 @@ impl StageInputs {
             && f(self.material_kg_per_m, other.material_kg_per_m)
             // Breaks and jams change by whole steps (onset, ramp): equality suffices here.
             && self.chain_faults == other.chain_faults
+            && (0..DRIVES).all(|d| f(self.gear_wear[d], other.gear_wear[d]))
     }
 }
 
@@ -95,6 +99,7 @@ pub struct Plant {
     pub drivetrain: DrivetrainModel,
     pub chain: ChainModel,
     pub sprocket: SprocketModel,
+    pub gear_mesh: gear_wear::GearMesh,
 }
 
 impl Plant {
@@ -104,10 +109,11 @@ impl Plant {
             drivetrain: DrivetrainModel::new(p),
             chain: ChainModel::new(p),
             sprocket: SprocketModel::new(p),
+            gear_mesh: gear_wear::GearMesh::new(p),
         }
     }
 
-    /// Length of the state vector: 30 + 4N, and the two sprocket angles with the polygon effect.
+    /// Length of the state vector: 30 + 4N, and the two sprocket angles.
     pub fn state_len(&self) -> usize {
         self.sprocket_offset() + self.sprocket.states()
     }
@@ -161,6 +167,7 @@ impl Plant {
             &drive_stage,
         );
         let mut out = PlantSignals::default();
+        let mut chain_force = rates.chain_force_n;
         for d in 0..DRIVES {
             let o = d * STATES_PER_DRIVE;
             for (k, rate) in dx[o..o + STATES_PER_DRIVE].iter_mut().enumerate() {
@@ -169,16 +176,19 @@ impl Plant {
             out.motor[d] = rates.motor(d);
             out.shaft_torque_nm[d] = rates.shaft_torque_nm[d];
             out.sprocket_torque_nm[d] = rates.sprocket_torque_nm[d];
+            if s.gear_wear[d] != 0.0 {
+                // Gear wear (GW): the output mesh's ripple on the torque into the sprocket.
+                let k = self.gear_mesh.torque_scale(s.gear_wear[d], angles[Self::sprocket_of(d)]);
+                out.sprocket_torque_nm[d] *= k;
+                chain_force[d] *= k;
+            }
         }
-        let f = rates.chain_force_n;
-        let sprocket_force = [f[0], f[1], f[2]];
+        let sprocket_force = [chain_force[0], chain_force[1], chain_force[2]];
         let (d_chain, d_angles) = dx[Self::chain_offset()..].split_at_mut(2 * nodes);
         self.chain.derivatives(chain, d_chain, sprocket_force, s, &stage.chain_classes);
-        if self.sprocket.enabled() {
-            // Each sprocket turns as the chain leaves it: dα/dt = v_b/(r·cos θ).
-            for (k, node) in [(sprocket::TAIL, 0), (sprocket::HEAD, self.chain.head_node())] {
-                d_angles[k] = v[node] / radius[k];
-            }
+        // Each sprocket turns as the chain leaves it: dα/dt = v_b/r_eff (r without the polygon).
+        for (k, node) in [(sprocket::TAIL, 0), (sprocket::HEAD, self.chain.head_node())] {
+            d_angles[k] = v[node] / radius[k];
         }
         out
     }
