@@ -118,7 +118,8 @@ fn fault_injection_needs_allow_faults_and_a_known_fault() {
     let status = bus.status(8).unwrap();
     let gw = GatewayProc::start(&node.instance, &["--allow-faults"]);
     let mut c = Raw::connect(gw.addr);
-    assert_eq!(c.write_register(addr("fault_id"), 9), Err(ILLEGAL_VALUE), "no fault 9");
+    let past = bus::catalog::FAULT_KINDS as u16 + 1;
+    assert_eq!(c.write_register(addr("fault_id"), past), Err(ILLEGAL_VALUE), "no fault {past}");
     assert_eq!(c.write_register(addr("fault_command"), 3), Err(ILLEGAL_VALUE));
     // U3 (id 3) at its default magnitude (NaN), then cleared.
     assert_eq!(c.write_register(addr("fault_id"), 3), Ok(()));

@@ -164,24 +164,3 @@ fn a_killed_plc_trips_by_the_watchdog_and_mbpoll_reads_v_n_and_writes_the_estop_
     node.interrupt();
     assert!(node.finish().status.success());
 }
-
-/// `mbpoll -0 -1 -m tcp -p PORT <opts> 127.0.0.1 <values>`: whether it succeeded, and its output.
-fn mbpoll_try(port: &str, opts: &[&str], values: &[&str]) -> (bool, String) {
-    let o = Command::new("mbpoll")
-        .args(["-0", "-1", "-m", "tcp", "-p", port, "-o", "2"])
-        .args(opts)
-        .arg("127.0.0.1")
-        .args(values)
-        .output()
-        .expect("mbpoll is installed (scripts/test.sh installs it)");
-    (
-        o.status.success(),
-        format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr)),
-    )
-}
-
-fn mbpoll(port: &str, opts: &[&str], values: &[&str]) -> String {
-    let (ok, text) = mbpoll_try(port, opts, values);
-    assert!(ok, "mbpoll {opts:?} {values:?}: {text}");
-    text
-}

@@ -1,6 +1,7 @@
 //! The dashboard in a real terminal: `scraper-hmi monitor` runs in a detached tmux session on its
 //! own tmux server, against the real node over the real bus. Keys go in with `send-keys`, the
-//! screen comes back with `capture-pane`: start → inject a fault from the menu → e-stop (checked
+//! screen comes back with `capture-pane`: start → inject a fault from the menu, and a targeted one
+//! (TS on the channel v_n chosen in the menu) → e-stop (checked
 //! with `scraper-hmi status` too) → the node is killed ("no simulator") → a node comes back
 //! (reconnected) → q quits with exit code 0. The same again with the dashboard on the
 //! publish-subscribe request path (`SCRAPER_HMI_TRANSPORT=pubsub`, as on a host without the node).
@@ -187,10 +188,22 @@ fn monitor_session(instance: &str, env: &str) {
     tmux.wait_for("U6 selected", PATIENCE, Some(&node), |p| p.contains("▶ U6"));
     tmux.keys(&["Enter"]);
     tmux.wait_for("U6 injected", PATIENCE, Some(&node), |p| p.contains("fault inject U6 accepted at tick"));
+    // A targeted fault: TS (seven entries below U6), its channel chosen with → (m_gn, m_gp, v_n).
+    tmux.keys(&["Down", "Down", "Down", "Down", "Down", "Down", "Down"]);
+    tmux.wait_for("TS selected on its first channel", PATIENCE, Some(&node), |p| {
+        p.contains("▶ TS") && p.contains("‹m_gn›")
+    });
+    tmux.keys(&["Right", "Right"]);
+    tmux.wait_for("TS aimed at v_n", PATIENCE, Some(&node), |p| p.contains("‹v_n›"));
+    tmux.keys(&["Enter"]);
+    tmux.wait_for("TS:v_n injected", PATIENCE, Some(&node), |p| {
+        p.contains("fault inject TS:v_n accepted at tick")
+    });
     tmux.keys(&["f"]);
-    tmux.wait_for("U6 among the active faults", PATIENCE, Some(&node), |p| {
-        p.contains("Active faults (1)")
+    tmux.wait_for("U6 and TS among the active faults", PATIENCE, Some(&node), |p| {
+        p.contains("Active faults (2)")
             && p.contains("U6  v_n transducer fault")
+            && p.contains("TS  transducer stuck at a value")
             && !p.contains("Faults: Enter")
     });
 
@@ -210,7 +223,7 @@ fn monitor_session(instance: &str, env: &str) {
     for d in status["drives"].as_array().unwrap() {
         assert_eq!(d["contactor"], false, "{status}");
     }
-    assert_eq!(status["active_faults"], serde_json::json!(["U6"]), "{status}");
+    assert_eq!(status["active_faults"], serde_json::json!(["U6", "TS"]), "{status}");
 
     node.kill();
     tmux.wait_for("\"no simulator\" after the node died", NOTICE_DEATH, None, |p| {

@@ -4,9 +4,11 @@
 //! the command types that events and recordings carry.
 
 pub use sim_core::command::{Command, ControlFrame, ControlMode, DriveRequest};
-pub use sim_core::fault::target::{ParsedTarget, parse as parse_fault_target};
+pub use sim_core::fault::target::{
+    MAX_POSITION_M, ParsedTarget, Suffix as TargetSuffix, parse as parse_fault_target,
+};
 pub use sim_core::fault::{
-    CATALOGUE, FAULT_KINDS, FaultInfo, FaultKind, FaultSpec, Target, TargetKind, Tendon,
+    ALL_DRIVES, CATALOGUE, FAULT_KINDS, FaultInfo, FaultKind, FaultSpec, Target, TargetKind, Tendon,
 };
 pub use sim_core::grammar::parse_duration_ns;
 pub use sim_core::params::StartOrder;

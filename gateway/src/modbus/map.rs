@@ -119,6 +119,10 @@ pub enum Point {
     FaultId,
     FaultMagnitude,
     FaultCommand,
+    /// The target code of a fault injection.
+    FaultTarget,
+    /// A chain fault's position, m.
+    FaultPosition,
 }
 
 /// One analogue channel: its int16 form's scale and its reader.

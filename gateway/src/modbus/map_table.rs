@@ -284,8 +284,28 @@ pub(super) fn build() -> Vec<Entry> {
         Type::U16,
         1.0,
         "",
-        "with --allow-faults, write: 1 inject fault_id, 2 clear it",
+        "with --allow-faults, write: 1 inject fault_id (at fault_target), 2 clear it; acts after the other registers of the same write",
         Point::FaultCommand,
+    );
+    h(
+        &mut b,
+        12,
+        "fault_target",
+        Type::U16,
+        1.0,
+        "",
+        &super::fault_target::target_register_description(),
+        Point::FaultTarget,
+    );
+    h(
+        &mut b,
+        13,
+        "fault_position_m",
+        Type::F32,
+        1.0,
+        "m",
+        &super::fault_target::position_register_description(),
+        Point::FaultPosition,
     );
     b.0
 }

@@ -3,6 +3,7 @@
 //! thread of [`crate::link`]; the register map is [`map`].
 
 pub mod bare;
+pub mod fault_target;
 pub mod guard;
 pub mod map;
 mod map_table;

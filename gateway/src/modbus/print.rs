@@ -78,7 +78,7 @@ fn csv_field(s: &str) -> String {
 }
 
 fn markdown() -> String {
-    let mut out = String::from(include_str!("docs_head.md"));
+    let mut out = include_str!("docs_head.md").replace("{EXAMPLE}", &super::fault_target::example_md());
     for t in Table::ALL {
         let title = match t {
             Table::Coil => "Coils (function codes 01, 05, 15)",

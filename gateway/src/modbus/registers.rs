@@ -15,8 +15,8 @@ use tokio_modbus::ExceptionCode;
 /// Most bits one read may ask for, and most registers (the protocol's limits).
 pub const MAX_READ_BITS: u16 = 2000;
 pub const MAX_READ_WORDS: u16 = 125;
-/// Fault codes the node knows: 1 = U1 … 8 = PL.
-pub const FAULT_CODES: u16 = 8;
+/// Fault codes the node knows: 1 … the catalogue's length (`fault_code`).
+pub const FAULT_CODES: u16 = bus::catalog::FAULT_KINDS as u16;
 /// Largest `k_z_setpoint` (2.000).
 pub const K_Z_SETPOINT_MAX: u16 = 2000;
 
@@ -30,6 +30,9 @@ pub struct Core {
     pub k_z_ramp_ms: u16,
     pub fault_id: u16,
     pub fault_magnitude: f32,
+    /// The target code of the next injection (see [`super::fault_target`]).
+    pub fault_target: u16,
+    pub fault_position_m: f32,
     pub allow_faults: bool,
 }
 
@@ -43,6 +46,8 @@ impl Core {
             k_z_ramp_ms: 0,
             fault_id: 0,
             fault_magnitude: f32::NAN,
+            fault_target: 0,
+            fault_position_m: 0.0,
             allow_faults,
         }
     }
@@ -91,6 +96,7 @@ fn words_of(e: &Entry, core: &Core, v: &View) -> [u16; 2] {
             return [(t >> 16) as u16, t as u16];
         }
         Point::FaultMagnitude => return f32_words(core.fault_magnitude),
+        Point::FaultPosition => return f32_words(core.fault_position_m),
         Point::RunState => im.run_state.into(),
         Point::ControlMode => im.control_mode.into(),
         Point::OperatorCommand => im.operator_command.min(0xFFFF).into(),
@@ -105,6 +111,7 @@ fn words_of(e: &Entry, core: &Core, v: &View) -> [u16; 2] {
         }
         Point::KzRampMs => core.k_z_ramp_ms.into(),
         Point::FaultId => core.fault_id.into(),
+        Point::FaultTarget => core.fault_target.into(),
         _ => 0.0,
     };
     [value as u16, 0]
@@ -229,7 +236,14 @@ pub fn write_registers(
         return Err(ExceptionCode::IllegalDataAddress);
     }
     for (p, _, v) in &points {
-        let fault = matches!(p, Point::FaultId | Point::FaultMagnitude | Point::FaultCommand);
+        let fault = matches!(
+            p,
+            Point::FaultId
+                | Point::FaultMagnitude
+                | Point::FaultCommand
+                | Point::FaultTarget
+                | Point::FaultPosition
+        );
         let bad = (fault && !core.allow_faults)
             || (*p == Point::KzSetpoint && *v > K_Z_SETPOINT_MAX)
             || (*p == Point::FaultId && *v > FAULT_CODES)
@@ -240,6 +254,9 @@ pub fn write_registers(
     }
     core.authority.claim(peer, now_ns).map_err(busy)?;
     let mut effects = Vec::new();
+    // A fault command acts once every register of the same write is stored, so that one block
+    // write of fault_id … fault_position_m injects what it says whatever the order.
+    let mut command = None;
     for (p, w, v) in points {
         match p {
             Point::Heartbeat => {
@@ -257,20 +274,25 @@ pub fn write_registers(
             }
             Point::KzRampMs => core.k_z_ramp_ms = v,
             Point::FaultId => core.fault_id = v,
-            Point::FaultMagnitude => {
-                let bits = core.fault_magnitude.to_bits();
-                let bits = if w == 0 {
-                    (bits & 0xFFFF) | (u32::from(v) << 16)
-                } else {
-                    (bits & 0xFFFF_0000) | u32::from(v)
-                };
-                core.fault_magnitude = f32::from_bits(bits);
-            }
-            Point::FaultCommand => effects.push(Effect::Operator(Box::new(fault_request(core, v)?))),
+            Point::FaultMagnitude => set_f32_word(&mut core.fault_magnitude, w, v),
+            Point::FaultTarget => core.fault_target = v,
+            Point::FaultPosition => set_f32_word(&mut core.fault_position_m, w, v),
+            Point::FaultCommand => command = Some(v),
             _ => return Err(ExceptionCode::IllegalDataAddress),
         }
     }
+    if let Some(v) = command {
+        effects.push(Effect::Operator(Box::new(fault_request(core, v)?)));
+    }
     Ok(effects)
+}
+
+/// Word `w` (0 = high) of a float32 register pair.
+fn set_f32_word(x: &mut f32, w: u16, v: u16) {
+    let bits = x.to_bits();
+    let bits =
+        if w == 0 { (bits & 0xFFFF) | (u32::from(v) << 16) } else { (bits & 0xFFFF_0000) | u32::from(v) };
+    *x = f32::from_bits(bits);
 }
 
 fn fault_request(core: &Core, command: u16) -> Result<HmiRequest, ExceptionCode> {
@@ -287,7 +309,9 @@ fn fault_request(core: &Core, command: u16) -> Result<HmiRequest, ExceptionCode>
         } else {
             r.f64_args[0] = m;
         }
-        Ok(r)
+        let kind = bus::convert::fault_kind(id).ok().flatten().ok_or(ExceptionCode::IllegalDataValue)?;
+        super::fault_target::aim(r, kind.info(), core.fault_target, core.fault_position_m)
+            .map_err(|_| ExceptionCode::IllegalDataValue)
     } else {
         let mut r = op(HMI_CLEAR_FAULT);
         r.u64_args[0] = id;

@@ -10,6 +10,7 @@ mod events;
 mod link;
 mod render;
 mod state;
+mod targets;
 #[cfg(test)]
 mod tests;
 

@@ -368,6 +368,8 @@ fn help_bar(frame: &mut Frame, area: Rect, menu: &FaultMenu) {
     let keys: &[(&str, &str)] = if menu.open {
         &[
             ("↑/↓", "select"),
+            ("←/→", "target"),
+            ("+/-", "position"),
             ("Enter", "inject (default magnitude)"),
             ("c", "clear selected"),
             ("f/Esc", "close"),
@@ -385,7 +387,7 @@ fn help_bar(frame: &mut Frame, area: Rect, menu: &FaultMenu) {
 }
 
 fn fault_menu(frame: &mut Frame, area: Rect, menu: &FaultMenu, fault_mask: u32) {
-    let width = area.width.min(74);
+    let width = area.width.min(90);
     let height = area.height.min(menu.entries.len() as u16 + 2);
     let [row] = Layout::vertical([Constraint::Length(height)]).flex(Flex::Center).areas(area);
     let [popup] = Layout::horizontal([Constraint::Length(width)]).flex(Flex::Center).areas(row);
@@ -401,8 +403,13 @@ fn fault_menu(frame: &mut Frame, area: Rect, menu: &FaultMenu, fault_mask: u32) 
     let items: Vec<ListItem> = menu
         .entries
         .iter()
-        .map(|f| {
+        .enumerate()
+        .map(|(i, f)| {
             let mut spans = vec![Span::from(format!("{:<3} {}", f.id, f.name))];
+            // The selected fault's target, chosen with ←/→ (and +/- for a chain point).
+            if let Some(t) = menu.target_text().filter(|_| i == menu.selected) {
+                spans.push(format!("  ‹{t}›").bold());
+            }
             if fault_mask & (1 << f.kind.index()) != 0 {
                 spans.push("  ● active".fg(BAD));
             }

@@ -1,8 +1,9 @@
 //! The dashboard's state: plain data, no terminal and no bus. The link fills it from the node's
 //! `status`, `samples` and a detector's `alarms`, the keys change the menu and the message, and `render` draws it.
 
+use super::targets;
 use bus::BusError;
-use bus::catalog::{CATALOGUE, FaultInfo, FaultKind};
+use bus::catalog::{CATALOGUE, FaultInfo, FaultKind, ParsedTarget, TargetKind};
 use bus::wire::{Alarm, DRIVES, HmiReply, Sample, Status};
 use std::time::Duration;
 
@@ -167,31 +168,77 @@ impl Traces {
     }
 }
 
-/// The fault-injection menu: the catalogue with one entry selected.
+/// The fault-injection menu: the catalogue with one entry selected, and that entry's target
+/// (see [`super::targets`]).
 #[derive(Debug, Clone)]
 pub struct FaultMenu {
     pub entries: &'static [FaultInfo],
     pub selected: usize,
     pub open: bool,
+    /// The chosen target of the selected entry, an index of its choices.
+    pub target: usize,
+    /// A chain fault's point, m from the tail sprocket.
+    pub position_m: f64,
 }
 
 impl Default for FaultMenu {
     fn default() -> Self {
-        Self { entries: &CATALOGUE, selected: 0, open: false }
+        Self {
+            entries: &CATALOGUE,
+            selected: 0,
+            open: false,
+            target: 0,
+            position_m: targets::START_POSITION_M,
+        }
     }
 }
 
 impl FaultMenu {
     pub fn up(&mut self) {
         self.selected = self.selected.checked_sub(1).unwrap_or(self.entries.len() - 1);
+        self.target = 0;
     }
 
     pub fn down(&mut self) {
         self.selected = (self.selected + 1) % self.entries.len();
+        self.target = 0;
+    }
+
+    pub fn selected_info(&self) -> &'static FaultInfo {
+        &self.entries[self.selected]
     }
 
     pub fn selected_kind(&self) -> FaultKind {
-        self.entries[self.selected].kind
+        self.selected_info().kind
+    }
+
+    /// The next (`step` 1) or previous (−1) target of the selected entry, wrapping around.
+    pub fn cycle_target(&mut self, step: isize) {
+        let n = targets::count(self.selected_info().target);
+        if n > 0 {
+            self.target = (self.target as isize + step).rem_euclid(n as isize) as usize;
+        }
+    }
+
+    /// Moves a chain fault's point by `steps` of [`targets::POSITION_STEP_M`].
+    pub fn move_position(&mut self, steps: f64) {
+        if self.selected_info().target == TargetKind::ChainPosition {
+            self.position_m = targets::moved(self.position_m, steps);
+        }
+    }
+
+    /// The selected entry's target, parsed (`None`: its default, or it takes none).
+    pub fn selected_target(&self) -> Option<ParsedTarget> {
+        targets::parsed(self.selected_info(), self.target, self.position_m)
+    }
+
+    /// The selected target as the grammar writes it (`d1`, `v_n`, `upper:100m`; `every drive`).
+    pub fn target_text(&self) -> Option<String> {
+        let info = self.selected_info();
+        match info.target {
+            TargetKind::None => None,
+            kind => Some(targets::text(kind, self.target, self.position_m).unwrap_or("every drive".into())),
+        }
     }
 }
 
@@ -252,6 +299,31 @@ mod tests {
         t.push(&sample(1, 2.0));
         assert_eq!(t.v_n.points(), &[(0.001, 2.0)]);
         assert_eq!(t.time_bounds(), [0.0, 10.0]);
+    }
+
+    #[test]
+    fn the_menu_cycles_the_selected_faults_targets() {
+        let mut m = FaultMenu::default();
+        assert_eq!(m.target_text(), None, "U1 takes no target");
+        m.cycle_target(1);
+        assert_eq!((m.target, m.selected_target()), (0, None));
+        while m.selected_kind() != FaultKind::SensorStuck {
+            m.down();
+        }
+        assert_eq!(m.target_text().as_deref(), Some(bus::catalog::CHANNEL_NAMES[0]));
+        m.cycle_target(-1);
+        assert_eq!(m.target_text().as_deref(), Some(bus::catalog::CHANNEL_NAMES[5]));
+        m.up();
+        m.down();
+        assert_eq!(m.target, 0, "a new selection starts at its first target");
+        while m.selected_kind() != FaultKind::ChainJam {
+            m.up();
+        }
+        m.cycle_target(2);
+        m.move_position(2.0);
+        assert_eq!(m.target_text().as_deref(), Some("both:120m"));
+        let want = bus::catalog::Target::Chain { tendon: bus::catalog::Tendon::Both, position_m: 120.0 };
+        assert_eq!(m.selected_target(), Some(ParsedTarget::Other(want)));
     }
 
     #[test]

@@ -193,6 +193,25 @@ fn the_fault_menu_lists_the_catalogue_and_marks_active_faults() {
 }
 
 #[test]
+fn the_fault_menu_shows_the_selected_faults_target() {
+    let mut d = running();
+    d.menu.open = true;
+    d.menu.selected = FaultKind::ContactorWelded.index();
+    d.menu.target = 2;
+    let (rows, _) = draw(&d, 160, 50);
+    let screen = rows.join("\n");
+    assert!(screen.contains("▶ KW  main contactor welded (stays closed)  ‹d1›"), "{screen}");
+    assert!(screen.contains("←/→  target") && screen.contains("+/-  position"), "{screen}");
+    d.menu.selected = FaultKind::ChainJam.index();
+    d.menu.target = 1;
+    let (rows, _) = draw(&d, 160, 50);
+    assert!(contains(&rows, "▶ CJ  chain jam (local obstruction)  ‹lower:100m›"), "{}", rows.join("\n"));
+    d.menu.selected = FaultKind::SupplyDrop.index();
+    let (rows, _) = draw(&d, 160, 50);
+    assert!(!contains(&rows, "‹"), "U1 takes no target");
+}
+
+#[test]
 fn the_fault_menu_opens_without_a_node_too() {
     let mut d = Dashboard::new("x");
     d.menu.open = true;
