@@ -55,6 +55,32 @@ fn rows(dir: &Path) -> Vec<(String, Vec<(u64, String)>)> {
         .collect()
 }
 
+/// The name benchmark v1 was published with (docs/benchmark.md): the same data, byte for byte,
+/// keeps it, whatever parameters the model gained since (their effects off).
+const V1_NAME: &str = "scraper-bench-v1:1b95e9928a609c4462ab8d06180a333fd1f1198409146812a4b8f1f5ce9c07a9";
+
+#[test]
+fn benchmark_v1_keeps_its_published_name_and_a_variant_gets_another() {
+    let dir = TempDir::new("bench-v1");
+    let o =
+        bin().args(["benchmark", "make", "--version", "1", "--json", "--out"]).arg(&dir.0).output().unwrap();
+    let v: Value = serde_json::from_str(ok(o).trim()).unwrap();
+    assert_eq!(v["hash"], V1_NAME, "{v}");
+    assert_eq!((v["runs"].as_u64(), v["rows"].as_u64()), (Some(72), Some(254_724)), "{v}");
+    let m = manifest(&dir.0);
+    assert!(
+        m["params"].get("sprocket").is_none() && m["params"]["chain"].get("slack").is_none(),
+        "{}",
+        m["params"]
+    );
+    // A later parameter set away from its neutral value is a variant: it is hashed.
+    let slack = TempDir::new("bench-v1-slack");
+    let v = make(&slack.0, &["--set", "chain.slack=true"]);
+    let plain = TempDir::new("bench-v1-plain");
+    assert_ne!(v["hash"], make(&plain.0, &[])["hash"]);
+    assert_eq!(manifest(&slack.0)["params"]["chain"]["slack"], true);
+}
+
 fn score(data: &Path, alarms: &Path, extra: &[&str]) -> Output {
     bin()
         .args(["score", "--json", "--data"])

@@ -4,8 +4,9 @@
 
 use super::MakeArgs;
 use super::spec::{self, BenchRun, Sizes};
+use super::v1_params;
 use crate::common::CommonArgs;
-use crate::dataset::manifest::{self, hex};
+use crate::dataset::manifest::hex;
 use crate::dataset::row::{self, HEADER};
 use crate::dataset::run::{self, RunSpec};
 use crate::dataset::sink::{Format, Sink};
@@ -17,6 +18,9 @@ use sim_core::{Outputs, Params};
 use std::path::Path;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// Stands in the manifest for the parameters until [`v1_params::json`] is spliced in.
+const PARAMS_SLOT: &str = "<params>";
 
 /// The manifest's fields that name the benchmark: all of them are hashed.
 #[derive(Debug, Serialize)]
@@ -31,7 +35,8 @@ struct Stable<'a> {
     train_seeds: Vec<u64>,
     test_seeds: Vec<u64>,
     params_sha256: String,
-    params: &'a Params,
+    /// [`PARAMS_SLOT`], for which the parameters in v1's form are spliced in.
+    params: &'static str,
     columns: Vec<&'static str>,
     runs: &'a [RunEntry],
 }
@@ -83,12 +88,15 @@ pub fn run(common: &CommonArgs, args: &MakeArgs) -> Result<()> {
         every: spec::EVERY,
         train_seeds: seeds(0),
         test_seeds: seeds(spec::TEST_SEED_BASE),
-        params_sha256: manifest::params_hash(&params),
-        params: &params,
+        params_sha256: v1_params::sha256(&params)?,
+        params: PARAMS_SLOT,
         columns: HEADER.split(',').collect(),
         runs: &runs,
     };
-    let stable_json = serde_json::to_vec(&stable)?;
+    let slot = format!("\"{PARAMS_SLOT}\"");
+    let stable_json = serde_json::to_string(&stable)?;
+    anyhow::ensure!(stable_json.matches(&slot).count() == 1, "the manifest holds {slot} not exactly once");
+    let stable_json = stable_json.replacen(&slot, &v1_params::json(&params)?, 1);
     let mut h = Sha256::new();
     h.update(&stable_json);
     for r in &runs {
@@ -102,6 +110,7 @@ pub fn run(common: &CommonArgs, args: &MakeArgs) -> Result<()> {
     let wall_s = started.elapsed().as_secs_f64();
     let mut doc = serde_json::to_value(&stable)?;
     let obj = doc.as_object_mut().expect("a struct serialises to an object");
+    obj.insert("params".into(), v1_params::value(&params)?);
     obj.insert("hash".into(), name.clone().into());
     obj.insert(
         "generated".into(),

@@ -7,6 +7,7 @@ mod make;
 pub mod residual;
 mod spec;
 pub mod thresholds;
+pub mod v1_params;
 
 use crate::common::CommonArgs;
 use crate::dataset::sink::Format;

@@ -86,7 +86,7 @@ pub fn run(common: &crate::common::CommonArgs, args: &ResidualArgs) -> Result<()
     let m: serde_json::Value =
         serde_json::from_str(&text).with_context(|| format!("{}: not JSON", mpath.display()))?;
     let Some(runs) = m["runs"].as_array() else { bail!("{}: no `runs`", mpath.display()) };
-    if m["params_sha256"].as_str() != Some(&crate::dataset::manifest::params_hash(&params)) {
+    if m["params_sha256"].as_str() != Some(&super::v1_params::sha256(&params)?) {
         bail!(
             "{}: made with other params than --config/--set give: the model would not match",
             mpath.display()
