@@ -119,11 +119,13 @@ fn step(
     euler(tmp, x, k3, h);
     derivatives(tmp, k4, &end);
     let sixth = h / 6.0;
+    // The finite check in the same pass; an `&`, not `&&`: no early exit, so it vectorises.
+    let mut finite = true;
     for (((((n, &x), &a), &b), &c), &d) in tmp.iter_mut().zip(&**x).zip(&*k1).zip(&*k2).zip(&*k3).zip(&*k4) {
         *n = x + sixth * (a + 2.0 * b + 2.0 * c + d);
+        finite &= n.is_finite();
     }
-    // A fold, not `all`: no early exit, so the check vectorises.
-    if !tmp.iter().fold(true, |ok, v| ok & v.is_finite()) {
+    if !finite {
         return None;
     }
     std::mem::swap(x, tmp);
