@@ -17,6 +17,8 @@ pub struct Figures {
     /// `running`, `done` or `cut short`.
     pub state: &'static str,
     pub elapsed_s: f64,
+    /// The soak's planned length (the wall time can run past it while the soak winds down).
+    pub total_s: f64,
     pub left_s: f64,
     pub samples_received: u64,
     /// Ticks the soak's subscriber did not receive so far.
@@ -39,6 +41,7 @@ impl Figures {
         Self {
             state,
             elapsed_s: elapsed.as_secs_f64(),
+            total_s: total.as_secs_f64(),
             left_s: total.saturating_sub(elapsed).as_secs_f64(),
             samples_received: seen.samples,
             samples_lost: expected.saturating_sub(seen.samples),
@@ -53,10 +56,10 @@ impl Figures {
     pub fn line(&self) -> String {
         let us = |v: Option<f64>| v.map_or("n/a".into(), |v| figure(v, "µs"));
         format!(
-            "soak {}: {} of {} ({} left); samples {} received, {} lost; {} faults injected, {} trips; lateness p99 {}, bare loop {}",
+            "soak {}: {} of {} ({} left); samples {} received, {} lost; faults injected {}, trips {}; lateness p99 {}, bare loop {}",
             self.state,
             clock(self.elapsed_s),
-            clock(self.elapsed_s + self.left_s),
+            clock(self.total_s),
             clock(self.left_s),
             self.samples_received,
             self.samples_lost,
@@ -143,6 +146,7 @@ mod tests {
         let f = Figures {
             state: "running",
             elapsed_s: 125.0,
+            total_s: 3600.0,
             left_s: 3475.0,
             samples_received: 125_000,
             samples_lost: 0,
@@ -153,7 +157,7 @@ mod tests {
         };
         assert_eq!(
             f.line(),
-            "soak running: 0:02:05 of 1:00:00 (0:57:55 left); samples 125000 received, 0 lost; 2 faults injected, 1 trips; lateness p99 252.1 µs, bare loop n/a"
+            "soak running: 0:02:05 of 1:00:00 (0:57:55 left); samples 125000 received, 0 lost; faults injected 2, trips 1; lateness p99 252.1 µs, bare loop n/a"
         );
         let j: serde_json::Value = serde_json::from_str(&serde_json::to_string(&f).unwrap()).unwrap();
         assert_eq!(j["samples_received"], 125_000);

@@ -254,7 +254,7 @@ impl Report {
 
     pub fn summary(&self) -> String {
         format!(
-            "soak {}: {}, controller {}, {} faults injected, {} trips, {}/{} samples, verdict {}",
+            "soak {}: {}, controller {}, faults injected {}, trips {}, samples {}/{}, verdict {}",
             self.instance,
             figure(self.duration_s, "s"),
             if self.attached { "attached".to_string() } else { format!("{:?}", self.controller) },
