@@ -75,21 +75,7 @@ fn read_csv(path: &Path, wanted: &[Want]) -> Result<Table> {
     if headers.is_empty() || (headers.len() == 1 && headers[0].trim().is_empty()) {
         bail!("{}: empty: no header row", path.display());
     }
-    let mut idx = Vec::new();
-    let mut columns = Vec::new();
-    for w in wanted {
-        match headers.iter().position(|h| h.trim() == w.name) {
-            Some(i) => {
-                idx.push(Some(i));
-                columns.push(Some(Values::new(w.kind)));
-            }
-            None if w.required => return Err(missing(path, w.name)),
-            None => {
-                idx.push(None);
-                columns.push(None);
-            }
-        }
-    }
+    let (idx, mut columns) = locate(path, wanted, |name| headers.iter().position(|h| h.trim() == name))?;
     let mut rows = 0;
     for rec in rdr.records() {
         let row = rows + 1;
@@ -117,16 +103,14 @@ fn read_csv(path: &Path, wanted: &[Want]) -> Result<Table> {
     Ok(Table { rows, columns })
 }
 
-fn read_parquet(path: &Path, wanted: &[Want]) -> Result<Table> {
-    let file = std::fs::File::open(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let reader = SerializedFileReader::new(file)
-        .map_err(|e| anyhow::anyhow!("{}: not a Parquet file: {e}", path.display()))?;
-    let schema = reader.metadata().file_metadata().schema_descr();
-    let names: Vec<String> = schema.columns().iter().map(|c| c.name().to_string()).collect();
+/// Where each wanted column is (`position` finds a name), with an empty column to fill for each
+/// one found; a missing required column is an error naming it.
+type Located = (Vec<Option<usize>>, Vec<Option<Values>>);
+fn locate(path: &Path, wanted: &[Want], position: impl Fn(&str) -> Option<usize>) -> Result<Located> {
     let mut idx = Vec::new();
     let mut columns = Vec::new();
     for w in wanted {
-        match names.iter().position(|n| n == w.name) {
+        match position(w.name) {
             Some(i) => {
                 idx.push(Some(i));
                 columns.push(Some(Values::new(w.kind)));
@@ -138,6 +122,16 @@ fn read_parquet(path: &Path, wanted: &[Want]) -> Result<Table> {
             }
         }
     }
+    Ok((idx, columns))
+}
+
+fn read_parquet(path: &Path, wanted: &[Want]) -> Result<Table> {
+    let file = std::fs::File::open(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let reader = SerializedFileReader::new(file)
+        .map_err(|e| anyhow::anyhow!("{}: not a Parquet file: {e}", path.display()))?;
+    let schema = reader.metadata().file_metadata().schema_descr();
+    let names: Vec<String> = schema.columns().iter().map(|c| c.name().to_string()).collect();
+    let (idx, mut columns) = locate(path, wanted, |name| names.iter().position(|n| n == name))?;
     let iter = reader.get_row_iter(None).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     let mut rows = 0;
     for r in iter {
