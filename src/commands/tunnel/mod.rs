@@ -4,6 +4,7 @@
 
 mod config;
 mod driver;
+mod health;
 mod version;
 
 use anyhow::{Context, Result};
