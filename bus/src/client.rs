@@ -56,12 +56,25 @@ pub struct Bus {
     /// The node's status, watched from the first presence check that needs it (a host
     /// without the node).
     presence: RefCell<Option<presence::Presence>>,
+    /// How long that first check may wait for the node's statuses (at least
+    /// [`presence::FIRST_WINDOW`]).
+    patience: Duration,
 }
 
 impl Bus {
     /// Opens `instance`; [`BusError::NoNode`] when no live node serves it.
     pub fn open(instance: &str) -> Result<Self, BusError> {
         let bus = Self::open_unchecked(instance)?;
+        bus.require_node()?;
+        Ok(bus)
+    }
+
+    /// [`Bus::open`], where a node on another host (seen by its statuses) may take up to
+    /// `patience` to show it is there: what a client that waits that long for an answer anyway
+    /// (`scraper-hmi --timeout`) allows a loaded link. On the node's host it changes nothing.
+    pub fn open_within(instance: &str, patience: Duration) -> Result<Self, BusError> {
+        let mut bus = Self::open_unchecked(instance)?;
+        bus.patience = patience;
         bus.require_node()?;
         Ok(bus)
     }
@@ -91,7 +104,14 @@ impl Bus {
             .create::<ipc::Service>()
             .map_err(|e| BusError::iceoryx("cannot create the iceoryx2 node", e))?;
         let transport = HmiTransport::from_env()?;
-        Ok(Self { node, instance: instance.to_owned(), config, transport, presence: RefCell::new(None) })
+        Ok(Self {
+            node,
+            instance: instance.to_owned(),
+            config,
+            transport,
+            presence: RefCell::new(None),
+            patience: presence::FIRST_WINDOW,
+        })
     }
 
     /// The same bus with another transport for [`Bus::hmi`] and its presence rule.
@@ -135,7 +155,7 @@ impl Bus {
     fn seen_alive(&self) -> bool {
         let mut slot = self.presence.borrow_mut();
         if slot.is_none() {
-            match presence::Presence::watch(self) {
+            match presence::Presence::watch(self, self.patience) {
                 Ok(p) => *slot = Some(p),
                 Err(_) => return false,
             }

@@ -63,12 +63,15 @@ def window_ns(st):
 class Presence:
     """Fed every status the controller takes; says whether the node is there."""
 
-    def __init__(self):
+    def __init__(self, first_window_ns=FIRST_WINDOW_NS):
         self.newest = None
         self.distinct = 0
         self.offset_ns = 0
         self.since_ns = time.monotonic_ns()
-        self.window_ns = FIRST_WINDOW_NS
+        # Until two distinct statuses arrived (the first may be the history), whatever the
+        # first one's window says.
+        self.first_window_ns = max(first_window_ns, FIRST_WINDOW_NS)
+        self.window_ns = self.first_window_ns
 
     def seen(self, st, now_ns=None):
         now_ns = time.monotonic_ns() if now_ns is None else now_ns
@@ -89,6 +92,6 @@ class Presence:
         now_ns = time.monotonic_ns() if now_ns is None else now_ns
         if self.newest is not None and self.distinct >= 2:
             return now_ns - (self.newest + self.offset_ns) <= self.window_ns
-        if now_ns - self.since_ns <= self.window_ns:
+        if now_ns - self.since_ns <= self.first_window_ns:
             return None
         return False

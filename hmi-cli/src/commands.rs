@@ -200,7 +200,7 @@ fn time(mode: &TimeCmd) -> Result<(String, HmiRequest, Option<String>)> {
 
 /// Sends a request and reports the verdict: Ok when accepted, [`Rejected`] when not.
 pub fn send(cli: &Cli, name: &str, req: HmiRequest, timeout: Duration, detail: Option<&str>) -> Result<()> {
-    let bus = Bus::open(&cli.instance)?;
+    let bus = Bus::open_within(&cli.instance, timeout)?;
     let mut hmi = bus.hmi()?;
     let reply = hmi.request(req, timeout).with_context(|| name.to_string())?;
     if reply.accepted == 1 {

@@ -12,7 +12,7 @@ pub fn run(cli: &Cli, samples: u64, timeout: Duration) -> Result<()> {
     if samples == 0 {
         bail!("--samples must be at least 1");
     }
-    let bus = Bus::open(&cli.instance)?;
+    let bus = Bus::open_within(&cli.instance, timeout)?;
     let subs = bus.samples(1024)?;
     let ticks = bus.ticks()?;
     let mut hist = Histogram::<u64>::new_with_bounds(1, 60_000_000_000, 3).expect("valid bounds");

@@ -19,7 +19,7 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 pub fn run(cli: &Cli, file: &Path, duration: Duration, timeout: Duration) -> Result<()> {
-    let bus = Bus::open(&cli.instance)?;
+    let bus = Bus::open_within(&cli.instance, timeout)?;
     // Subscribe before the snapshot is taken, so nothing after it is missed.
     let events = bus.events(8192)?;
     let samples = bus.samples(8192)?;

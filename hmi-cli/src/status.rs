@@ -77,7 +77,7 @@ pub fn status_json(instance: &str, s: &Status, sample: Option<&Sample>) -> serde
 
 /// The latest status and sample of an instance, waiting at most `timeout`.
 pub fn fetch(instance: &str, timeout: Duration) -> Result<(Status, Option<Sample>)> {
-    let bus = Bus::open(instance)?;
+    let bus = Bus::open_within(instance, timeout)?;
     let status = bus.status(4)?;
     let samples = bus.samples(4)?;
     // A live node publishes a status at least every status period (paused and waiting ones

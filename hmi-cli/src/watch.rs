@@ -18,7 +18,7 @@ pub fn run(cli: &Cli, args: &WatchArgs, timeout: Duration) -> Result<()> {
     if channels.is_empty() {
         channels = (0..CHANNEL_NAMES.len()).collect();
     }
-    let bus = Bus::open(&cli.instance)?;
+    let bus = Bus::open_within(&cli.instance, timeout)?;
     let samples = bus.samples(1024)?;
     let out = std::io::stdout();
     let mut out = out.lock();

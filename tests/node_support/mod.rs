@@ -123,8 +123,11 @@ impl Drop for ChildProc {
             let _ = self.child.kill();
             let _ = self.child.wait();
         }
-        let _ = std::fs::remove_file(&self.out);
-        let _ = std::fs::remove_file(&self.err);
+        // SCRAPER_TEST_KEEP_OUTPUT=1 keeps them, to read after a failure.
+        if std::env::var_os("SCRAPER_TEST_KEEP_OUTPUT").is_none() {
+            let _ = std::fs::remove_file(&self.out);
+            let _ = std::fs::remove_file(&self.err);
+        }
     }
 }
 

@@ -12,9 +12,16 @@ use bus::services::{self, Config};
 use std::path::PathBuf;
 use std::process::Command;
 use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 static COUNTER: AtomicU32 = AtomicU32::new(0);
+
+/// Held by each pair while it lives, so that the tests of one binary run one pair at a time.
+/// Each pair is a node at 1 kHz, two tunnels and clients: several at once oversubscribe a
+/// two-core machine, and then the tests measure the scheduler (a tunnel descheduled for a
+/// second) instead of the link's behaviour they are about (watchdog trips, unreachable, back).
+static ONE_PAIR_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 /// The tunnels' port on the veth.
 pub const PORT: u16 = 7447;
@@ -97,6 +104,8 @@ fn unavailable() -> Option<String> {
 pub struct NetPair {
     pub a: Host,
     pub b: Host,
+    /// Released after [`Drop`] has removed the pair (a field is dropped after `drop` runs).
+    _turn: MutexGuard<'static, ()>,
 }
 
 impl NetPair {
@@ -106,6 +115,8 @@ impl NetPair {
             eprintln!("skipped: {why}");
             return None;
         }
+        // A test that failed with the pair held poisons the lock; the pair was removed all the same.
+        let turn = ONE_PAIR_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
         let pid = std::process::id();
         let n = COUNTER.fetch_add(1, Ordering::Relaxed);
         let host = |side: &str, last: u8| Host {
@@ -116,7 +127,7 @@ impl NetPair {
             prefix: format!("sst_{side}_{pid}_{n}_"),
             root: std::env::temp_dir().join(format!("sst-{tag}-{pid}-{n}-{side}")),
         };
-        let pair = Self { a: host("a", 1), b: host("b", 2) };
+        let pair = Self { a: host("a", 1), b: host("b", 2), _turn: turn };
         for h in [&pair.a, &pair.b] {
             std::fs::create_dir_all(&h.root).unwrap();
             ip(&["netns", "add", &h.netns]);

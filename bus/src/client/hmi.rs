@@ -132,7 +132,7 @@ impl Bus {
             .max_loaned_samples(2)
             .create()
             .map_err(|e| BusError::iceoryx(format!("cannot publish on {}", what(Leaf::HmiRequest)), e))?;
-        let presence = Presence::watch(self)?;
+        let presence = Presence::watch(self, self.patience)?;
         Ok(Transport::PubSub { requests, replies, client_id: random_client_id(), presence })
     }
 }

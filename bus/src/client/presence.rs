@@ -52,14 +52,19 @@ pub fn window(s: &Status) -> Duration {
 pub struct Presence {
     status: Subscription<Status>,
     evidence: Evidence,
+    /// How long without a new status the node counts as unreachable, from its latest status.
     window: Duration,
+    /// How long watching may go on without two distinct statuses (the first may be the history).
+    first_window: Duration,
 }
 
 impl Presence {
-    /// Starts watching; [`BusError::NoNode`] when the instance has no `status` service here.
-    pub fn watch(bus: &Bus) -> Result<Self, BusError> {
+    /// Starts watching, with `first_window` (at least [`FIRST_WINDOW`]) for the first two
+    /// statuses to arrive in; [`BusError::NoNode`] when the instance has no `status` service here.
+    pub fn watch(bus: &Bus, first_window: Duration) -> Result<Self, BusError> {
         let status = bus.status(4)?;
-        Ok(Self { status, evidence: Evidence::new(monotonic_ns()), window: FIRST_WINDOW })
+        let first_window = first_window.max(FIRST_WINDOW);
+        Ok(Self { status, evidence: Evidence::new(monotonic_ns()), window: first_window, first_window })
     }
 
     /// Takes what arrived (never waits) and says what it shows now.
@@ -68,7 +73,7 @@ impl Presence {
             self.evidence.seen(s.wall_time_ns, monotonic_ns());
             self.window = window(&s);
         }
-        self.evidence.judge(monotonic_ns(), self.window)
+        self.evidence.judge(monotonic_ns(), self.window, self.first_window)
     }
 
     /// Polls until the verdict is [`Seen::Alive`] or [`Seen::Unreachable`] (at most one window).
@@ -123,15 +128,19 @@ impl Evidence {
         }
     }
 
-    /// The verdict at `now_ns` for a node that publishes at least once a `window`.
-    fn judge(&self, now_ns: u64, window: Duration) -> Seen {
-        let window_ns = i128::try_from(window.as_nanos()).unwrap_or(i128::MAX);
+    /// The verdict at `now_ns` for a node that publishes at least once a `window`, watched for
+    /// up to `first_window` until two distinct statuses have arrived. (The first status tells
+    /// the window, but not that the node is still there: the wait for the second is the first
+    /// window's, or a history status and a link stalled for a moment would read unreachable.)
+    fn judge(&self, now_ns: u64, window: Duration, first_window: Duration) -> Seen {
+        let ns = |d: Duration| i128::try_from(d.as_nanos()).unwrap_or(i128::MAX);
+        let window_ns = ns(window);
         match self.newest {
             Some(t) if self.distinct >= 2 => {
                 let age = i128::from(now_ns) - (i128::from(t) + self.offset_ns);
                 if age <= window_ns { Seen::Alive } else { Seen::Unreachable }
             }
-            _ if i128::from(now_ns.saturating_sub(self.since_ns)) <= window_ns => Seen::Unknown,
+            _ if i128::from(now_ns.saturating_sub(self.since_ns)) <= ns(first_window) => Seen::Unknown,
             _ => Seen::Unreachable,
         }
     }
@@ -173,12 +182,25 @@ mod tests {
     fn alive_only_within_the_window_of_a_new_status() {
         // Node clock = local + 1000 ms; statuses every 100 ms, delivered in 1 ms.
         let live: Vec<(u64, u64)> = (0..5).map(|i| (1000 + 100 * i, 1 + 100 * i)).collect();
-        assert_eq!(after(&[]).judge(10 * MS, HALF_S), Seen::Unknown);
-        assert_eq!(after(&[]).judge(501 * MS, HALF_S), Seen::Unreachable);
-        assert_eq!(after(&live[..1]).judge(10 * MS, HALF_S), Seen::Unknown, "one may be the history");
-        assert_eq!(after(&live[..1]).judge(501 * MS, HALF_S), Seen::Unreachable);
-        assert_eq!(after(&live).judge(800 * MS, HALF_S), Seen::Alive);
-        assert_eq!(after(&live).judge(902 * MS, HALF_S), Seen::Unreachable);
+        assert_eq!(after(&[]).judge(10 * MS, HALF_S, HALF_S), Seen::Unknown);
+        assert_eq!(after(&[]).judge(501 * MS, HALF_S, HALF_S), Seen::Unreachable);
+        assert_eq!(after(&live[..1]).judge(10 * MS, HALF_S, HALF_S), Seen::Unknown, "one may be the history");
+        assert_eq!(after(&live[..1]).judge(501 * MS, HALF_S, HALF_S), Seen::Unreachable);
+        assert_eq!(after(&live).judge(800 * MS, HALF_S, HALF_S), Seen::Alive);
+        assert_eq!(after(&live).judge(902 * MS, HALF_S, HALF_S), Seen::Unreachable);
+    }
+
+    #[test]
+    fn the_second_status_is_waited_for_the_first_window_whatever_the_first_says() {
+        // A history status 1 s old says "1 ms ticks" (a 500 ms window); the link then stalls.
+        let history = [(1000, 2)];
+        let patience = Duration::from_secs(10);
+        assert_eq!(after(&history).judge(600 * MS, HALF_S, patience), Seen::Unknown);
+        assert_eq!(after(&history).judge(10_001 * MS, HALF_S, patience), Seen::Unreachable);
+        // The second arrives at 3 s: alive, and judged by the status's window from then on.
+        let seen = [(1000, 2), (4000, 3000)];
+        assert_eq!(after(&seen).judge(3100 * MS, HALF_S, patience), Seen::Alive);
+        assert_eq!(after(&seen).judge(3600 * MS, HALF_S, patience), Seen::Unreachable);
     }
 
     #[test]
@@ -186,13 +208,13 @@ mod tests {
         // Live until 200 ms, then the node froze; its last statuses are taken only at 2000 ms.
         let mut seen: Vec<(u64, u64)> = (0..3).map(|i| (1000 + 100 * i, 1 + 100 * i)).collect();
         seen.extend([(1300, 2000), (1400, 2000)]);
-        assert_eq!(after(&seen).judge(2000 * MS, HALF_S), Seen::Unreachable);
+        assert_eq!(after(&seen).judge(2000 * MS, HALF_S, HALF_S), Seen::Unreachable);
         // A history status from long ago, then live ones: the offset comes from the live ones.
         let seen = [(10, 0), (1000, 1), (1100, 101)];
-        assert_eq!(after(&seen).judge(500 * MS, HALF_S), Seen::Alive);
-        assert_eq!(after(&seen).judge(700 * MS, HALF_S), Seen::Unreachable);
+        assert_eq!(after(&seen).judge(500 * MS, HALF_S, HALF_S), Seen::Alive);
+        assert_eq!(after(&seen).judge(700 * MS, HALF_S, HALF_S), Seen::Unreachable);
         // Another clock (the node restarted on a host whose clock is behind): starts over.
         let seen = [(1000, 1), (1100, 101), (50, 300)];
-        assert_eq!(after(&seen).judge(310 * MS, HALF_S), Seen::Unknown);
+        assert_eq!(after(&seen).judge(310 * MS, HALF_S, HALF_S), Seen::Unknown);
     }
 }

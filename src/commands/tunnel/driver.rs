@@ -17,8 +17,12 @@ use iceoryx2_link_tunnel::Tunnel;
 use std::time::{Duration, Instant};
 use zenoh::Wait;
 
-/// How often the local services and the peers' offers are compared (bridges opened/closed).
-const DISCOVER_EVERY: Duration = Duration::from_millis(20);
+/// How often the local services are listed again for a discovery cycle (bridges opened and
+/// closed), when the peers' offers have not changed meanwhile (a change starts one at once).
+/// Listing parses every service's static configuration: at 50 Hz it was most of a tunnel's
+/// CPU (45 % of a core, beside a node at 10 %), and the instance's services exist from the
+/// tunnel's start anyway (it holds them).
+const DISCOVER_EVERY: Duration = Duration::from_millis(200);
 /// How often the session's peers and offers are looked at.
 const HEALTH_EVERY: Duration = Duration::from_millis(100);
 
@@ -92,15 +96,16 @@ fn run_session(
 
     println!("tunnel: scraper/{instance}/ over zenoh as peer {} (wire version {announced})", session.zid());
     let mut health = Health::default();
-    let mut last_discovery: Option<Instant> = None;
+    let mut last_discovery: Option<(Instant, u64)> = None;
     let mut last_health = Instant::now();
     let mut carry = || -> Result<Ended> {
         loop {
         pin.check()?;
-        if last_discovery.is_none_or(|t| t.elapsed() >= DISCOVER_EVERY) {
+        let generation = offers.generation();
+        if last_discovery.is_none_or(|(t, g)| g != generation || t.elapsed() >= DISCOVER_EVERY) {
             // A failed cycle leaves the link usable for the next one (a peer that went away).
             let _ = link.discover();
-            last_discovery = Some(Instant::now());
+            last_discovery = Some((Instant::now(), generation));
         }
         if last_health.elapsed() >= HEALTH_EVERY {
             let peers = session.info().peers_zid().wait().count();
