@@ -140,6 +140,9 @@ pub fn start(
     }
 }
 
+/// How long [`Ports::open`] waits for a node on another host to show it is there.
+const NODE_PATIENCE: std::time::Duration = std::time::Duration::from_secs(5);
+
 struct Ports {
     /// Kept open for as long as the ports.
     _bus: Bus,
@@ -154,7 +157,10 @@ struct Ports {
 
 impl Ports {
     fn open(instance: &str) -> Result<Self, GatewayError> {
-        let bus = Bus::open(instance)?;
+        // A node on another host shows itself by its statuses, which a busy link can hold up
+        // for a second (a client starting on that host sets up its bridges): a gateway, which
+        // runs for hours, waits a few seconds for them before it says there is no simulator.
+        let bus = Bus::open_within(instance, NODE_PATIENCE)?;
         Ok(Self {
             samples: bus.samples(16)?,
             truth: bus.truth(16)?,
