@@ -100,29 +100,29 @@ fn run_session(
     let mut last_health = Instant::now();
     let mut carry = || -> Result<Ended> {
         loop {
-        pin.check()?;
-        let generation = offers.generation();
-        if last_discovery.is_none_or(|(t, g)| g != generation || t.elapsed() >= DISCOVER_EVERY) {
-            // A failed cycle leaves the link usable for the next one (a peer that went away).
-            let _ = link.discover();
-            last_discovery = Some((Instant::now(), generation));
-        }
-        if last_health.elapsed() >= HEALTH_EVERY {
-            let peers = session.info().peers_zid().wait().count();
-            if let Verdict::Reopen(why) = health.look(peers, offers.longest_pending()) {
-                return Ok(Ended::Reopen(why));
+            pin.check()?;
+            let generation = offers.generation();
+            if last_discovery.is_none_or(|(t, g)| g != generation || t.elapsed() >= DISCOVER_EVERY) {
+                // A failed cycle leaves the link usable for the next one (a peer that went away).
+                let _ = link.discover();
+                last_discovery = Some((Instant::now(), generation));
             }
-            last_health = Instant::now();
-        }
-        let _ = link.propagate();
-        let run = waitset
-            .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, poll)
-            .context("the tunnel's wait set failed")?;
-        if matches!(run, WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) {
-            return Ok(Ended::Stopped);
-        }
-        let _ = arrivals.try_wait(|_| {});
-        let _ = ticks.try_wait(|_| {});
+            if last_health.elapsed() >= HEALTH_EVERY {
+                let peers = session.info().peers_zid().wait().count();
+                if let Verdict::Reopen(why) = health.look(peers, offers.longest_pending()) {
+                    return Ok(Ended::Reopen(why));
+                }
+                last_health = Instant::now();
+            }
+            let _ = link.propagate();
+            let run = waitset
+                .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, poll)
+                .context("the tunnel's wait set failed")?;
+            if matches!(run, WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) {
+                return Ok(Ended::Stopped);
+            }
+            let _ = arrivals.try_wait(|_| {});
+            let _ = ticks.try_wait(|_| {});
         }
     };
     let ended = carry();
