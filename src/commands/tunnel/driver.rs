@@ -53,10 +53,10 @@ pub fn run(instance: &str, zenoh_config: zenoh::Config, announced: u32, poll: Du
         .listener_builder()
         .create()
         .map_err(|e| anyhow!("cannot listen to scraper/{instance}/tick: {e:?}"))?;
+    let mut reopening = false;
     loop {
-        let session = zenoh::open(zenoh_config.clone())
-            .wait()
-            .map_err(|e| anyhow!("cannot open the zenoh session: {e}"))?;
+        let session = open_session(&zenoh_config, reopening)?;
+        reopening = true;
         match run_session(instance, &config, &session, &ticks, announced, poll)? {
             Ended::Stopped => break,
             Ended::Reopen(why) => println!("tunnel: {why}; opening a fresh zenoh session"),
@@ -64,6 +64,26 @@ pub fn run(instance: &str, zenoh_config: zenoh::Config, announced: u32, poll: Du
     }
     println!("tunnel: stopped");
     Ok(())
+}
+
+/// How many times a fresh session is tried, a second apart, before the tunnel gives up.
+const REOPEN_TRIES: u32 = 30;
+
+/// Opens a session; a fresh one after a lost link is tried again for a while (its listening
+/// port may be a moment from free), the first not (a bad endpoint is the user's to fix).
+fn open_session(zenoh_config: &zenoh::Config, reopening: bool) -> Result<zenoh::Session> {
+    let mut tries = 0;
+    loop {
+        match zenoh::open(zenoh_config.clone()).wait() {
+            Ok(session) => return Ok(session),
+            Err(e) if reopening && tries < REOPEN_TRIES => {
+                tries += 1;
+                tracing::warn!("cannot open a fresh zenoh session yet ({e}); trying again in 1 s");
+                std::thread::sleep(Duration::from_secs(1));
+            }
+            Err(e) => return Err(anyhow!("cannot open the zenoh session: {e}")),
+        }
+    }
 }
 
 /// Carries the services over one session until it is stopped or given up; closes it.
