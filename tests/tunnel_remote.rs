@@ -20,8 +20,10 @@ use tunnel_support::*;
 
 const DT_NS: u64 = 1_000_000;
 /// The node's watchdog in the realtime test: longer than the default 100 ms, as the link on a
-/// loaded machine (the test runs beside builds) stalls for tens of ms at times.
-const WATCHDOG_NS: u64 = 500_000_000;
+/// loaded machine (the test runs beside builds) stalls for tens of ms at times, and for up to
+/// about 0.6 s while a client starting on B (the HMI's `start`) sets up its bridges
+/// (docs/performance.md): a 500 ms watchdog tripped there before the start came.
+const WATCHDOG_NS: u64 = 2_000_000_000;
 /// Real time at full speed: `scraper-ctl`'s answers cross back in a few ticks, so it learns
 /// a lead from the node's "past tick" rejections and answers sample k for tick k + lead
 /// (docs/hosts.md). The watchdog counts wall time.
@@ -204,7 +206,7 @@ fn remote_control_from_b(pair: &NetPair, instance: &str, mut ctl: std::process::
     let mut node = node_on(
         &pair.a,
         &instance,
-        &["--control", "remote", "--rt", "off", "--watchdog", "500ms", "--speed", SPEED],
+        &["--control", "remote", "--rt", "off", "--watchdog", "2s", "--speed", SPEED],
     );
     let mut ctl = ChildProc::spawn(&mut ctl, &format!("tun-ctl-{instance}"));
     let mut alive = || {
