@@ -264,13 +264,14 @@ def node_alive(cfg, instance):
 class Bus:
     """The controller's ports on scraper/<instance>/…, each opened with the wire-version check."""
 
-    def __init__(self, instance, cfg):
+    def __init__(self, instance, cfg, patience_s=0.0):
         self.instance = instance
         self.cfg = cfg
         local = node_alive(cfg, instance)
-        # On a host without the node (or with SCRAPER_HMI_TRANSPORT=pubsub) its status says.
+        # On a host without the node (or with SCRAPER_HMI_TRANSPORT=pubsub) its status says;
+        # its first two statuses may take what is left of --wait-node (a loaded link).
         self.by_status = presence.by_status(cfg, instance, local)
-        self.presence = presence.Presence()
+        self.presence = presence.Presence(first_window_ns=int(patience_s * 1e9))
         if not local and not self.by_status:
             raise NoNode(instance)
         self.node = (
@@ -601,7 +602,7 @@ def main(argv=None):
     try:
         while True:
             try:
-                bus = Bus(args.instance, cfg)
+                bus = Bus(args.instance, cfg, max(args.wait_node - (time.monotonic() - t0), 0.0))
                 break
             except NoNode:
                 if time.monotonic() - t0 >= args.wait_node or stop:
