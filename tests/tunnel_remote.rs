@@ -170,6 +170,14 @@ fn from_host_b_the_hmi_starts_estops_resets_injects_a_fault_and_says_unreachable
             );
         }
     }
+    // Healed by a fresh session on a side that lost its only peer (docs/hosts.md), not by luck.
+    let reopened = "the link to every peer was lost; opening a fresh zenoh session";
+    assert!(
+        ta.stdout().contains(reopened) || tb.stdout().contains(reopened),
+        "neither tunnel opened a fresh session after the cut\nA: {}\nB: {}",
+        ta.stdout(),
+        tb.stdout()
+    );
 }
 
 #[test]
