@@ -271,8 +271,8 @@ impl ChainModel {
         assert!(m >= 2 && v.len() == m && f.len() == m && dv.len() == m && df.len() == m);
         // Spring rates: the elastic force follows the stretch rate, taut or slack (when slack,
         // −F/k is the slack length taken up).
-        for j in 0..m - 1 {
-            df[j] = k * (v[j + 1] - v[j]);
+        for ((d, &ahead), &here) in df[..m - 1].iter_mut().zip(&v[1..]).zip(&v[..m - 1]) {
+            *d = k * (ahead - here);
         }
         df[m - 1] = k * (v[0] - v[m - 1]);
         // A broken or jammed chain takes the general pass, whose net spring forces the fault hooks
