@@ -55,6 +55,9 @@ pub struct Simulation {
     /// Which classes of fault the table holds, for the checks each substep skips without them.
     fault_classes: FaultClasses,
     v_ref: f64,
+    /// Each window's RMS (`state.rms`, drive-major) as of its last sample: derived from the
+    /// windows, kept so that the transducers and outputs need no square root of their own.
+    rms_a: [f64; 3 * DRIVES],
 }
 
 impl Simulation {
@@ -121,6 +124,7 @@ impl Simulation {
             next_stage: None,
             fault_classes: FaultClasses::of(&state.faults),
             v_ref: params.reference_speed_m_s(),
+            rms_a: std::array::from_fn(|w| state.rms[w].rms()),
             state,
             params,
         };
@@ -376,6 +380,7 @@ impl Simulation {
                 let w = &mut self.state.rms[3 * d + p];
                 w.push(raw[p]);
                 *r = w.rms();
+                self.rms_a[3 * d + p] = *r;
             }
             if let Some((kind, value)) = self.state.relays[d].update(h, rms, raw, drive_on[d]) {
                 self.latch_trip(d, kind, value, tick);
@@ -410,7 +415,7 @@ impl Simulation {
     fn truth(&self) -> [f64; CHANNELS] {
         let s = &self.signals;
         let head = Plant::chain_offset() + self.plant.chain.head_node();
-        let i = |d: usize| (0..3).map(|p| self.state.rms[3 * d + p].rms()).fold(0.0, f64::max);
+        let i = |d: usize| self.rms_a[3 * d..3 * d + 3].iter().fold(0.0, |m: f64, &r| m.max(r));
         [
             s.sprocket_torque_nm[0] + s.sprocket_torque_nm[1],
             s.sprocket_torque_nm[AUX_DRIVE],
