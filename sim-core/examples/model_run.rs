@@ -56,7 +56,6 @@ fn thread_cpu_s() -> f64 {
 /// run hashes nothing, as `scraper-sim bench` formats nothing).
 fn run(params: &Params, scenario: Scenario, faults: &str, seed: u64, hashing: bool) -> (f64, f64, u64) {
     let mut sim = Simulation::new(params.clone(), seed);
-    if std::env::var_os("PORTABLE").is_some() { sim.set_lanes(sim_core::integrator::Lanes::Portable); }
     let mut timeline = scenario.timeline(sim.tick_ns());
     for f in sim_core::fault::parse_fault_arg(faults).unwrap_or_else(|e| refuse(e)) {
         timeline.push(sim_core::scenario::TimedCommand { tick: 0, command: Command::InjectFault(f) });
