@@ -108,7 +108,17 @@ fn motors(
         let ri = &c.rotor_inv;
         let row = |r: &[f64; 3]| lanes(|l| r[0] * f[0][l] + r[1] * f[1][l] + r[2] * f[2][l]);
         let open = |r: &[f64; 2]| lanes(|l| r[0] * f[1][l] + r[1] * f[2][l]);
+        // When every drive or none conducts on this axis (running, at rest), the values that
+        // the selects below would all drop are not computed.
+        if on == [false; LANES] {
+            (i_s[axis], ir[axis]) = ([0.0; LANES], [open(&ri[0]), open(&ri[1])]);
+            continue;
+        }
         let (is_on, ir0_on, ir1_on) = (row(&g[0]), row(&g[1]), row(&g[2]));
+        if on == [true; LANES] {
+            (i_s[axis], ir[axis]) = (is_on, [ir0_on, ir1_on]);
+            continue;
+        }
         let (ir0_open, ir1_open) = (open(&ri[0]), open(&ri[1]));
         i_s[axis] = lanes(|l| if on[l] { is_on[l] } else { 0.0 });
         ir[axis][0] = lanes(|l| if on[l] { ir0_on[l] } else { ir0_open[l] });
@@ -125,9 +135,18 @@ fn motors(
         let o = axis * 3;
         let on = s.conducts[axis];
         let (d1, d2) = (d[o + 1], d[o + 2]);
+        let open = || lanes(|l| c.open_stator_row[0] * d1[l] + c.open_stator_row[1] * d2[l]);
+        if on == [false; LANES] {
+            d[o] = open();
+            continue;
+        }
         let driven = lanes(|l| s.u[axis][l] - c.stator_r * i_s[axis][l]);
-        let open = lanes(|l| c.open_stator_row[0] * d1[l] + c.open_stator_row[1] * d2[l]);
-        d[o] = lanes(|l| if on[l] { driven[l] } else { open[l] });
+        d[o] = if on == [true; LANES] {
+            driven
+        } else {
+            let open = open();
+            lanes(|l| if on[l] { driven[l] } else { open[l] })
+        };
     }
     let torque = lanes(|l| 1.5 * c.pole_pairs * (x[0][l] * i_s[1][l] - x[3][l] * i_s[0][l]));
     [i_s[0], i_s[1], torque]
