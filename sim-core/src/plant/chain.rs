@@ -188,8 +188,9 @@ impl ChainModel {
         let (v, f) = chain.split_at(m);
         let (v, f) = (&v[..m], &f[..m]);
         let cd = self.damping;
-        let force = |j: usize, next: f64| {
-            let damping_term = if UNDAMPED { 0.0 } else { cd * (next - v[j]) };
+        // Segment j runs from node j to node j + 1 (j < m − 1; the wrap is taken apart below).
+        let force = |j: usize| {
+            let damping_term = if UNDAMPED { 0.0 } else { cd * (v[j + 1] - v[j]) };
             segment_force::<SLACK>(f[j], damping_term)
         };
         // Four running extremes, merged at the end: a finite state has no NaN and no −0 force,
@@ -198,21 +199,30 @@ impl ChainModel {
         // Whole groups of four, lane by lane (an index modulo 4 kept the loop scalar), then the
         // rest before the segment that wraps.
         let groups = (m - 1) / 4;
-        for g in 0..groups {
-            let j = 4 * g;
-            let t =
-                [force(j, v[j + 1]), force(j + 1, v[j + 2]), force(j + 2, v[j + 3]), force(j + 3, v[j + 4])];
+        let mut extremes = |t: [f64; 4]| {
             for lane in 0..4 {
                 max[lane] = if t[lane] > max[lane] { t[lane] } else { max[lane] };
                 min[lane] = if t[lane] < min[lane] { t[lane] } else { min[lane] };
             }
+        };
+        if UNDAMPED {
+            // The forces are the states': whole chunks, with no index to check.
+            for c in f[..4 * groups].chunks_exact(4) {
+                extremes([0, 1, 2, 3].map(|lane| segment_force::<SLACK>(c[lane], 0.0)));
+            }
+        } else {
+            for g in 0..groups {
+                let j = 4 * g;
+                extremes([force(j), force(j + 1), force(j + 2), force(j + 3)]);
+            }
         }
         for j in 4 * groups..m - 1 {
-            let t = force(j, v[j + 1]);
+            let t = force(j);
             max[0] = if t > max[0] { t } else { max[0] };
             min[0] = if t < min[0] { t } else { min[0] };
         }
-        let t = force(m - 1, v[0]);
+        let wrap = if UNDAMPED { 0.0 } else { cd * (v[0] - v[m - 1]) };
+        let t = segment_force::<SLACK>(f[m - 1], wrap);
         let max = max.iter().fold(t, |a, &b| a.max(b));
         let min = min.iter().fold(t, |a, &b| a.min(b));
         (max, min)
