@@ -208,15 +208,17 @@ fn monitor_session(instance: &str, env: &str) {
     });
 
     tmux.keys(&["e"]);
-    let pane = tmux.wait_for("EStop with every drive open", PATIENCE, Some(&node), |p| {
+    // The verdict line is part of the wait, not asserted on its capture: tmux may capture a
+    // frame half drawn over the last verdict (seen once: "estop accepted av_n accepted at tick").
+    tmux.wait_for("EStop with every drive open", PATIENCE, Some(&node), |p| {
         p.contains(" EStop ")
+            && p.contains("estop accepted at tick")
             && p.contains("e-stop ● LATCHED")
             && ["0 main", "1 main", "2 aux"].iter().all(|d| {
                 let row = drive_row(p, d);
                 row.contains("● open") && row.contains("● estop")
             })
     });
-    assert!(pane.contains("estop accepted at tick"), "{pane}");
     let status = status_json(&hmi, &instance);
     assert_eq!(status["run_state"], "EStop", "{status}");
     assert_eq!(status["estop"], true, "{status}");
