@@ -230,6 +230,18 @@ async fn supervise(
         }
         if !watchdog_done && elapsed >= watchdog_at {
             watchdog_done = true;
+            // The first trip on a drive stands, so a drive a fault has tripped cannot trip on the
+            // watchdog: with every drive tripped, the check would see no watchdog trip at all
+            // (it happened once, under load). Reset them first.
+            if watcher
+                .seen
+                .lock()
+                .expect("watch lock")
+                .status
+                .is_some_and(|s| s.drives.iter().any(|d| d.trip_code != 0))
+            {
+                recover(&mut hmi, &watcher).await;
+            }
             if let Some(mut c) = rig.controller.take() {
                 report.checks.push(watchdog_check(&mut c, &watcher, tick_ns, watchdog_ns).await);
             }
