@@ -288,18 +288,26 @@ pub fn kill_and_trip(node: &mut NodeProc, ctl: &mut CtlProc, watch: &mut Watch, 
     for w in window.windows(2) {
         assert_eq!(w[1].tick, w[0].tick + 1, "a status was lost around the kill");
     }
-    let last_heartbeat_tick = window
+    let heartbeat = window
         .windows(2)
         .rev()
         .find(|w| w[1].controller_heartbeat != w[0].controller_heartbeat)
-        .map(|w| w[1].tick)
+        .map(|w| w[1])
         .expect("a heartbeat before the kill");
+    let last_heartbeat_tick = heartbeat.tick;
     let ticks = trip_tick - last_heartbeat_tick;
     assert!(
         ticks * DT_NS <= watchdog_ns + DT_NS,
         "tripped {ticks} ticks after the last heartbeat (tick {last_heartbeat_tick} → {trip_tick}): more than the watchdog + 1 tick"
     );
-    assert!(ticks * DT_NS >= watchdog_ns / 2, "tripped only {ticks} ticks after the last heartbeat");
+    // Not too early either. The watchdog runs on wall time, and a loaded host may skip ticks that
+    // are already late, so this is judged on the statuses' wall times, not on ticks.
+    let wall_ns = trip.wall_time_ns.saturating_sub(heartbeat.wall_time_ns);
+    assert!(
+        wall_ns >= watchdog_ns / 2,
+        "tripped only {:.1} ms ({ticks} ticks) after the last heartbeat",
+        wall_ns as f64 / 1e6
+    );
     Killed { last_heartbeat_tick, trip_tick, wall_to_trip_ns: trip.wall_time_ns.saturating_sub(killed_at) }
 }
 
