@@ -300,8 +300,8 @@ pub fn kill_and_trip(node: &mut NodeProc, ctl: &mut CtlProc, watch: &mut Watch, 
         ticks * DT_NS <= watchdog_ns + DT_NS,
         "tripped {ticks} ticks after the last heartbeat (tick {last_heartbeat_tick} → {trip_tick}): more than the watchdog + 1 tick"
     );
-    // Not too early either. The watchdog runs on wall time, and a loaded host may skip ticks that
-    // are already late, so this is judged on the statuses' wall times, not on ticks.
+    // Not too early either. The watchdog runs on wall time, and on a loaded host the node skips
+    // deadlines already past, so 100 ms may hold fewer ticks: this is judged on wall times.
     let wall_ns = trip.wall_time_ns.saturating_sub(heartbeat.wall_time_ns);
     assert!(
         wall_ns >= watchdog_ns / 2,
