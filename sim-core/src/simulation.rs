@@ -58,12 +58,6 @@ pub struct Simulation {
     /// Each window's RMS (`state.rms`, drive-major) as of its last sample: derived from the
     /// windows, kept so that the transducers and outputs need no square root of their own.
     rms_a: [f64; 3 * DRIVES],
-    /// The supply table's entry for now (the next substep's start), while the table holds the
-    /// stage times: each substep then finds its three without a division.
-    supply_cursor: Option<usize>,
-    /// Substeps left until the next sampling instant, counted down (0: not counted; the sampling
-    /// instants are then found by division).
-    until_sample: u64,
 }
 
 impl Simulation {
@@ -131,21 +125,10 @@ impl Simulation {
             fault_classes: FaultClasses::of(&state.faults),
             v_ref: params.reference_speed_m_s(),
             rms_a: std::array::from_fn(|w| state.rms[w].rms()),
-            supply_cursor: None,
-            until_sample: 0,
             state,
             params,
         };
-        let now = sim.now_ns();
-        // The stage times are whole substeps and half substeps, so the cursor moves by two
-        // entries a substep.
-        if 2 * sim.supply_table.step_ns() == h_ns {
-            sim.supply_cursor = sim.supply_table.index_of(now);
-        }
-        if sim.substeps_per_sample > 0 {
-            sim.until_sample = sim.substeps_per_sample - (now / h_ns) % sim.substeps_per_sample;
-        }
-        let st = sim.stage_at(now, sim.state.conducted, sim.supply_table.at(now));
+        let st = sim.stage_at(sim.now_ns(), sim.state.conducted);
         sim.signals = sim.plant.derivatives(&sim.state.x, &mut sim.scratch.k[0], &st);
         sim.scratch.first_stage = Some(st);
         sim.fill_outputs();
@@ -206,9 +189,8 @@ impl Simulation {
         &self.state.faults
     }
 
-    /// Stage inputs at absolute time `t_ns` with the given conduction; `supply_sin_cos` is
-    /// `self.supply_table.at(t_ns)`.
-    fn stage_at(&self, t_ns: u64, conducts: [[bool; 2]; DRIVES], supply_sin_cos: (f64, f64)) -> StageInputs {
+    /// Stage inputs at absolute time `t_ns` with the given conduction.
+    fn stage_at(&self, t_ns: u64, conducts: [[bool; 2]; DRIVES]) -> StageInputs {
         let f = &self.state.faults;
         let mut phase_scale = [[1.0; 3]; DRIVES];
         if let Some(sag) = f.get(FaultKind::PhaseSag) {
@@ -220,7 +202,7 @@ impl Simulation {
             }
         }
         StageInputs {
-            supply_sin_cos,
+            supply_sin_cos: self.supply_table.at(t_ns),
             line_voltage_v: self.bus_voltage(t_ns),
             phase_scale,
             conducts,
@@ -344,27 +326,13 @@ impl Simulation {
             }
         }
         let h = self.h_ns as f64 * 1.0e-9;
-        let (half, whole) = (t_ns + self.h_ns / 2, t_ns + self.h_ns);
-        let table = &self.supply_table;
-        let supply = match self.supply_cursor {
-            Some(i) => [table.entry(i), table.entry(table.next(i, 1)), table.entry(table.next(i, 2))],
-            None => [table.at(t_ns), table.at(half), table.at(whole)],
+        let s1 = match self.next_stage.take() {
+            Some(s) => StageInputs { conducts: axes, ..s },
+            None => self.stage_at(t_ns, axes),
         };
-        let (s1, k1_current) = match self.next_stage.take() {
-            // The last substep's end stage. `first_stage` holds the same unless the state was
-            // changed since (then it is None), so only the conduction can differ.
-            Some(s) => {
-                let current = self.scratch.first_stage.is_some() && s.conducts == axes;
-                (StageInputs { conducts: axes, ..s }, current)
-            }
-            None => {
-                let s1 = self.stage_at(t_ns, axes, supply[0]);
-                (s1, self.scratch.first_stage.as_ref().is_some_and(|f| f.same_bits(&s1)))
-            }
-        };
-        let s2 = self.stage_at(half, axes, supply[1]);
-        let s3 = self.stage_at(whole, axes, supply[2]);
-        self.supply_cursor = self.supply_cursor.map(|i| self.supply_table.next(i, 2));
+        let s2 = self.stage_at(t_ns + self.h_ns / 2, axes);
+        let s3 = self.stage_at(t_ns + self.h_ns, axes);
+        let k1_current = self.scratch.first_stage.as_ref().is_some_and(|s| s.same_bits(&s1));
         if !k1_current {
             self.plant.derivatives(&self.state.x, &mut self.scratch.k[0], &s1);
         }
@@ -382,7 +350,8 @@ impl Simulation {
         self.next_stage = Some(s3);
         let t_end = t_ns + self.h_ns;
         self.protect(h, drive_on, &s3);
-        if self.sampling_instant(t_end) {
+        let substep_index = t_end / self.h_ns;
+        if substep_index.is_multiple_of(self.substeps_per_sample) {
             let truth = self.truth();
             let f = &self.state.faults;
             let mut sigma = [1.0; CHANNELS];
@@ -396,20 +365,6 @@ impl Simulation {
             };
             self.transducers.sample_faulty(&truth, &sigma, &channel_faults, t_end);
         }
-    }
-
-    /// Whether `t_end`, the end of the substep just taken, is a sampling instant: counted down
-    /// (the same instants as `t_end / h` a multiple of the substeps per sample).
-    fn sampling_instant(&mut self, t_end: u64) -> bool {
-        if self.until_sample == 0 {
-            return (t_end / self.h_ns).is_multiple_of(self.substeps_per_sample);
-        }
-        self.until_sample -= 1;
-        if self.until_sample == 0 {
-            self.until_sample = self.substeps_per_sample;
-            return true;
-        }
-        false
     }
 
     /// RMS windows, protection relays and the breaker after a substep.
@@ -748,8 +703,7 @@ impl Simulation {
 
     /// Total motion resistance Σ W_j now (N), for the hand check of docs/model.md §11.
     pub fn total_resistance_n(&self) -> f64 {
-        let now = self.now_ns();
-        let st = self.stage_at(now, self.state.conducted, self.supply_table.at(now));
+        let st = self.stage_at(self.now_ns(), self.state.conducted);
         self.plant.chain.total_resistance(&self.state.x[Plant::chain_offset()..], &st)
     }
 }

@@ -57,36 +57,12 @@ impl SinCosTable {
     /// (sin θ, cos θ) at sim time `t_ns`, bit for bit as `sin_cos(angle(t_ns, …))`.
     #[inline]
     pub fn at(&self, t_ns: u64) -> (f64, f64) {
-        match self.index_of(t_ns) {
-            Some(i) => self.values[i],
-            None => sin_cos(angle(t_ns, self.period_ns, self.phase_rad)),
-        }
-    }
-
-    /// The time between entries (ns).
-    pub fn step_ns(&self) -> u64 {
-        self.step_ns
-    }
-
-    /// The entry that holds `t_ns`, if the table has one (then `at(t_ns)` is `entry(i)`).
-    pub fn index_of(&self, t_ns: u64) -> Option<usize> {
         let within = t_ns % self.period_ns;
-        (!self.values.is_empty() && within.is_multiple_of(self.step_ns))
-            .then(|| (within / self.step_ns) as usize)
-    }
-
-    /// The index `k` steps after entry `i` (k ≤ the table's length): `at(t + k·step)` is
-    /// `entry(next(i, k))` when `i` holds t. No division, for the substep's three stage times.
-    #[inline]
-    pub fn next(&self, i: usize, k: usize) -> usize {
-        let j = i + k;
-        if j >= self.values.len() { j - self.values.len() } else { j }
-    }
-
-    /// Entry `i` (an index from [`Self::index_of`] or [`Self::next`]).
-    #[inline]
-    pub fn entry(&self, i: usize) -> (f64, f64) {
-        self.values[i]
+        if !self.values.is_empty() && within.is_multiple_of(self.step_ns) {
+            self.values[(within / self.step_ns) as usize]
+        } else {
+            sin_cos(angle(t_ns, self.period_ns, self.phase_rad))
+        }
     }
 }
 
