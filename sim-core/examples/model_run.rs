@@ -53,8 +53,15 @@ fn thread_cpu_s() -> f64 {
 }
 
 /// One 40 s run; returns (wall seconds, CPU seconds, hash), the hash only when `hashing` (a timed
-/// run hashes nothing, as `scraper-sim bench` formats nothing).
-fn run(params: &Params, scenario: Scenario, faults: &str, seed: u64, hashing: bool) -> (f64, f64, u64) {
+/// run hashes nothing, as `scraper-sim bench` formats nothing). tools/model-pair/run_s8.rs
+/// builds this file into its library too, against other commits' sim-core.
+pub(crate) fn run(
+    params: &Params,
+    scenario: Scenario,
+    faults: &str,
+    seed: u64,
+    hashing: bool,
+) -> (f64, f64, u64) {
     let mut sim = Simulation::new(params.clone(), seed);
     let mut timeline = scenario.timeline(sim.tick_ns());
     for f in sim_core::fault::parse_fault_arg(faults).unwrap_or_else(|e| refuse(e)) {
