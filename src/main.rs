@@ -48,11 +48,25 @@ enum Cmd {
     Score(commands::score::ScoreArgs),
 }
 
+impl Cmd {
+    /// Whether the command holds connections to peers: sockets (the gateways, the tunnel, the
+    /// benches of both) or pipes to its children (the soak). A peer that goes away makes the
+    /// next write fail with EPIPE, which the command handles; with SIGPIPE's default action the
+    /// kernel would end the whole process instead, without a word. A tunnel died so when a TLS
+    /// peer it had refused had already closed its end.
+    fn holds_peers(&self) -> bool {
+        matches!(self, Cmd::Gateway(_) | Cmd::Tunnel(_) | Cmd::Bench(_) | Cmd::Soak(_))
+    }
+}
+
 fn main() -> ExitCode {
-    // `… | head` closes the pipe: end quietly like other Unix tools instead of panicking.
-    // SAFETY: restoring the default action of one signal before any thread starts.
-    unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
     let cli = Cli::parse();
+    if !cli.command.holds_peers() {
+        // `… | head` closes the pipe: end quietly like other Unix tools instead of panicking.
+        // The others keep Rust's default, SIGPIPE ignored (see `Cmd::holds_peers`).
+        // SAFETY: restoring the default action of one signal before any thread starts.
+        unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
+    }
     init_logging();
     let result = match &cli.command {
         Cmd::Batch(a) => commands::batch::run(&cli.common, a),

@@ -129,3 +129,17 @@ fn unknown_scenario_and_fault_exit_2() {
         assert!(err.contains(needle) && err.lines().count() == 1, "{err}");
     }
 }
+
+/// An offline command whose reader has gone (`scraper-sim faults | head -0`) ends quietly, by
+/// SIGPIPE like other Unix tools: no panic, no "broken pipe" message.
+#[test]
+fn an_offline_command_whose_reader_has_gone_ends_quietly() {
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::Stdio;
+    let mut child = bin().arg("faults").stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    drop(child.stdout.take()); // the reader goes before the first line is written
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.signal(), Some(libc::SIGPIPE), "{:?}: {err}", o.status);
+    assert!(err.is_empty(), "{err}");
+}

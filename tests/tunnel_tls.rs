@@ -131,8 +131,12 @@ fn samples_cross_over_mutual_tls_and_a_peer_without_a_certificate_gets_nothing()
     let instance = unique_instance("tun-tls");
     let endpoint = format!("tls/{}:{PORT}", pair.a.addr);
     let cfg_a = mtls_config(&dir, "host-a", true);
-    let _ta =
-        tunnel(&pair.a, &instance, &["--listen", &endpoint, "--zenoh-config", cfg_a.to_str().unwrap()], "a");
+    let mut ta = tunnel_logged(
+        &pair.a,
+        &instance,
+        &["--listen", &endpoint, "--zenoh-config", cfg_a.to_str().unwrap()],
+        "a",
+    );
     let mut node = ChildProc::spawn(
         &mut pair.a.sim(&["run", "--instance", &instance, "--rt", "off"]),
         &format!("tun-node-{instance}"),
@@ -152,13 +156,38 @@ fn samples_cross_over_mutual_tls_and_a_peer_without_a_certificate_gets_nothing()
     assert!(node.running(), "{}", node.stderr());
     assert!(none.is_empty(), "{} samples reached a peer without a certificate", none.len());
     drop(anon);
+    // The refused peer's socket is closed under A's last writes (an alert): EPIPE, which
+    // ended the tunnel when SIGPIPE had its default action.
+    assert!(ta.running(), "A's tunnel ended after refusing a peer: {}{}", ta.stdout(), ta.stderr());
 
     let cfg_b = mtls_config(&dir, "host-b", true);
-    let _tb =
-        tunnel(&pair.b, &instance, &["--connect", &endpoint, "--zenoh-config", cfg_b.to_str().unwrap()], "b");
+    let mut tb = tunnel_logged(
+        &pair.b,
+        &instance,
+        &["--connect", &endpoint, "--zenoh-config", cfg_b.to_str().unwrap()],
+        "b",
+    );
     let got = samples_within(&sub, 500, node_support::PATIENCE);
-    assert!(got.len() >= 500, "only {} samples over TLS: {}", got.len(), node.stderr());
+    let logs = |ta: &ChildProc, tb: &ChildProc| {
+        format!(
+            "\nA: {}{}\nB: {}{}\nnode: {}",
+            ta.stdout(),
+            ta.stderr(),
+            tb.stdout(),
+            tb.stderr(),
+            node.stderr()
+        )
+    };
+    assert!(got.len() >= 500, "only {} samples over TLS: {}", got.len(), logs(&ta, &tb));
     for w in got.windows(2) {
-        assert_eq!(w[1].tick, w[0].tick + 1, "a gap over TLS");
+        assert_eq!(w[1].tick, w[0].tick + 1, "a gap over TLS: {}", logs(&ta, &tb));
     }
+
+    // SIGPIPE, what the kernel sends a writer to a socket its peer has closed, ends neither
+    // tunnel: the write fails with EPIPE instead, and the link carries on.
+    ta.signal("-PIPE");
+    tb.signal("-PIPE");
+    let more = samples_within(&sub, 200, node_support::PATIENCE);
+    assert!(more.len() >= 200, "only {} samples after SIGPIPE", more.len());
+    assert!(ta.running() && tb.running(), "a tunnel ended by SIGPIPE: {}{}", ta.stderr(), tb.stderr());
 }

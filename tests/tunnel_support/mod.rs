@@ -170,6 +170,13 @@ pub fn tunnel(host: &Host, instance: &str, args: &[&str], side: &str) -> ChildPr
     spawn_tunnel(host, instance, args, side, |_| {})
 }
 
+/// [`tunnel`] with the libraries' warnings (`RUST_LOG=warn`) in its stderr too, for a failure.
+pub fn tunnel_logged(host: &Host, instance: &str, args: &[&str], side: &str) -> ChildProc {
+    spawn_tunnel(host, instance, args, side, |c| {
+        c.env("RUST_LOG", "warn");
+    })
+}
+
 fn spawn_tunnel(
     host: &Host,
     instance: &str,
