@@ -200,10 +200,11 @@ fn monitor_session(instance: &str, env: &str) {
         p.contains("fault inject TS:v_n accepted at tick")
     });
     tmux.keys(&["f"]);
-    tmux.wait_for("U6 and TS among the active faults", PATIENCE, Some(&node), |p| {
+    // The menu closed, so the target shown is the panel's, from the node's truth labels.
+    tmux.wait_for("U6 and TS on v_n among the active faults", PATIENCE, Some(&node), |p| {
         p.contains("Active faults (2)")
             && p.contains("U6  v_n transducer fault")
-            && p.contains("TS  transducer stuck at a value")
+            && p.contains("TS  transducer stuck at a value  ‹v_n›")
             && !p.contains("Faults: Enter")
     });
 

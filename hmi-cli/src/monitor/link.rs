@@ -1,5 +1,5 @@
-//! The dashboard's side of the bus: connects to the instance, drains `status`, `samples` and a
-//! detector's `alarms` into
+//! The dashboard's side of the bus: connects to the instance, drains `status`, `samples`, `truth`
+//! (for the targets of the faults in force) and a detector's `alarms` into
 //! the [`Dashboard`] without ever waiting, notices when the node dies and reconnects when one
 //! comes back. Only [`Link::send`] waits, for at most the request timeout.
 
@@ -7,7 +7,7 @@ use super::events::Operator;
 use super::state::{Dashboard, Verdict};
 use bus::BusError;
 use bus::client::{Bus, HmiClient, Subscription};
-use bus::wire::{Alarm, Sample, Status};
+use bus::wire::{Alarm, Sample, Status, Truth};
 use std::time::{Duration, Instant};
 
 /// Between two attempts to open the instance.
@@ -20,6 +20,8 @@ pub const SILENT_AFTER: Duration = Duration::from_secs(1);
 const SAMPLE_BUFFER: usize = 4096;
 /// The alarms subscriber's buffer: only the newest verdict is shown.
 const ALARM_BUFFER: usize = 16;
+/// The truth subscriber's buffer: only the newest labels are shown.
+const TRUTH_BUFFER: usize = 4;
 /// At most this many samples are taken per poll, so that an `afap` node cannot hold the UI.
 const MAX_SAMPLES_PER_POLL: usize = 2 * SAMPLE_BUFFER;
 
@@ -27,6 +29,8 @@ const MAX_SAMPLES_PER_POLL: usize = 2 * SAMPLE_BUFFER;
 struct Ports {
     status: Subscription<Status>,
     samples: Subscription<Sample>,
+    /// The fault labels, with their targets (only the latest are shown).
+    truth: Subscription<Truth>,
     /// A detector's verdicts (only the latest is shown).
     alarms: Subscription<Alarm>,
     hmi: HmiClient,
@@ -38,6 +42,7 @@ impl Ports {
         Ok(Self {
             status: bus.status(4)?,
             samples: bus.samples(SAMPLE_BUFFER)?,
+            truth: bus.truth(TRUTH_BUFFER)?,
             alarms: bus.alarms(ALARM_BUFFER)?,
             hmi: bus.hmi()?,
             bus,
@@ -146,6 +151,9 @@ impl Link {
                 Some(s) => state.push_sample(&s),
                 None => break,
             }
+        }
+        if let Some(t) = p.truth.latest()? {
+            state.truth = Some(t);
         }
         if let Some(a) = p.alarms.latest()? {
             state.alarm = Some(a);

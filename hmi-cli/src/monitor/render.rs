@@ -4,8 +4,11 @@
 use super::link::RETRY;
 use super::state::{Connection, Dashboard, FaultMenu, Trace, Traces};
 use crate::status::{control_mode_name, fault_ids, run_state_name, time_mode_name, trip_name};
-use bus::catalog::{CATALOGUE, FaultKind};
-use bus::wire::{Alarm, DRIVES, DriveStatus, LoopHealth, MAX, P50, P99, Sample, Status, TIME_REALTIME};
+use bus::catalog::{CATALOGUE, FaultInfo, FaultKind};
+use bus::convert::fault_target::text_of_label;
+use bus::wire::{
+    Alarm, DRIVES, DriveStatus, LoopHealth, MAX, P50, P99, Sample, Status, TIME_REALTIME, Truth,
+};
 use ratatui::Frame;
 use ratatui::layout::{Constraint, Flex, Layout, Rect};
 use ratatui::style::{Color, Style, Stylize};
@@ -146,7 +149,7 @@ fn dashboard(frame: &mut Frame, area: Rect, d: &Dashboard, s: &Status) {
     let [gear, fault_area, signal_area, health_area] =
         Layout::vertical([Length(8), Length(faults + 3), Length(4), Fill(1)]).areas(side);
     switchgear(frame, gear, s);
-    active_faults(frame, fault_area, s, d.alarm.as_ref());
+    active_faults(frame, fault_area, s, d.truth.as_ref(), d.alarm.as_ref());
     signals(frame, signal_area, d.sample.as_ref());
     loop_health(frame, health_area, &s.health);
 }
@@ -260,13 +263,26 @@ fn significant(v: f64) -> String {
     }
 }
 
-/// The truth (the faults in force) and, beneath it, the detector's latest verdict.
-fn active_faults(frame: &mut Frame, area: Rect, s: &Status, alarm: Option<&Alarm>) {
+/// The truth (the faults in force, each with its target from the latest `truth` labels) and,
+/// beneath it, the detector's latest verdict.
+fn active_faults(frame: &mut Frame, area: Rect, s: &Status, truth: Option<&Truth>, alarm: Option<&Alarm>) {
     let active: Vec<_> = CATALOGUE.iter().filter(|f| s.fault_mask & (1 << f.kind.index()) != 0).collect();
+    // The target as the menu shows it (`‹d1›`, `‹v_n›`, `‹both:120m›`); none for the default.
+    let target = |f: &FaultInfo| {
+        let label = truth.and_then(|t| t.faults.get(f.kind.index()))?;
+        let text = (usize::from(label.kind) == f.kind.index() + 1).then(|| text_of_label(label))?;
+        (!text.is_empty()).then(|| format!("  ‹{text}›"))
+    };
     let mut lines: Vec<Line> = if active.is_empty() {
         vec![Line::from(lamp(true, "none").to_vec())]
     } else {
-        active.iter().map(|f| Line::from(lamp(false, format!("{:<3} {}", f.id, f.name)).to_vec())).collect()
+        active
+            .iter()
+            .map(|f| {
+                let text = format!("{:<3} {}{}", f.id, f.name, target(f).unwrap_or_default());
+                Line::from(lamp(false, text).to_vec())
+            })
+            .collect()
     };
     lines.push(match alarm {
         None => Line::from("detector: none").fg(DIM),

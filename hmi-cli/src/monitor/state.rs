@@ -4,7 +4,7 @@
 use super::targets;
 use bus::BusError;
 use bus::catalog::{CATALOGUE, FaultInfo, FaultKind, ParsedTarget, TargetKind};
-use bus::wire::{Alarm, DRIVES, HmiReply, Sample, Status};
+use bus::wire::{Alarm, DRIVES, HmiReply, Sample, Status, Truth};
 use std::time::Duration;
 
 /// Sim time the charts show, ns (the last 10 s).
@@ -31,6 +31,8 @@ pub struct Dashboard {
     pub message: Option<Verdict>,
     /// A detector's latest verdict on `alarms` (None until one arrived on this connection).
     pub alarm: Option<Alarm>,
+    /// The latest truth: the targets of the faults in force (None until one arrived).
+    pub truth: Option<Truth>,
 }
 
 impl Dashboard {
@@ -45,6 +47,7 @@ impl Dashboard {
             menu: FaultMenu::default(),
             message: None,
             alarm: None,
+            truth: None,
         }
     }
 
@@ -71,6 +74,7 @@ impl Dashboard {
         self.sample = None;
         self.status_silent_for = None;
         self.alarm = None;
+        self.truth = None;
         self.traces.clear();
     }
 

@@ -259,3 +259,29 @@ fn the_detectors_latest_verdict_shows_beside_the_faults_in_force() {
     d.lost(1);
     assert!(d.alarm.is_none(), "a lost node's verdicts are forgotten");
 }
+
+#[test]
+fn each_fault_in_force_shows_its_target_from_the_truth() {
+    use bus::wire::{FaultLabel, TENDON_BOTH, Truth};
+    let mut d = running();
+    let (cb, ts, kw) = (FaultKind::ChainBreak, FaultKind::SensorStuck, FaultKind::ContactorWelded);
+    d.status.as_mut().unwrap().fault_mask = bit(cb) | bit(ts) | bit(kw);
+    // Before the first truth the panel names the faults alone.
+    let (rows, _) = draw(&d, 160, 50);
+    assert!(contains(&rows, "CB  chain break") && !contains(&rows, "‹"), "{}", rows.join("\n"));
+    let label =
+        |kind: FaultKind| FaultLabel { kind: kind.index() as u8 + 1, active: 1, ..Default::default() };
+    let mut t = Truth::default();
+    t.faults[cb.index()] = FaultLabel { tendon: TENDON_BOTH, position_m: 120.0, ..label(cb) };
+    t.faults[ts.index()] = FaultLabel { channel: 3, ..label(ts) }; // v_n
+    t.faults[kw.index()] = FaultLabel { drive_mask: 0b111, ..label(kw) }; // every drive: no target
+    d.truth = Some(t);
+    let (rows, _) = draw(&d, 160, 50);
+    let screen = rows.join("\n");
+    assert!(screen.contains("CB  chain break  ‹both:120m›"), "{screen}");
+    assert!(screen.contains("TS  transducer stuck at a value  ‹v_n›"), "{screen}");
+    assert!(
+        screen.contains("KW  main contactor welded (stays closed)") && !screen.contains("closed)  ‹"),
+        "{screen}"
+    );
+}
