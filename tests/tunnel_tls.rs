@@ -167,6 +167,14 @@ fn samples_cross_over_mutual_tls_and_a_peer_without_a_certificate_gets_nothing()
         &["--connect", &endpoint, "--zenoh-config", cfg_b.to_str().unwrap()],
         "b",
     );
+    // B names no `listen` endpoint: it listens on loopback alone, not in plain TCP on every
+    // interface (zenoh's default) beside the TLS.
+    let ss = Command::new("ip").args(["netns", "exec", &pair.b.netns, "ss", "-Hltn"]).output().unwrap();
+    let listening = String::from_utf8_lossy(&ss.stdout);
+    assert!(ss.status.success() && listening.contains("127.0.0.1:7447"), "B listens on: {listening}");
+    for local in listening.lines().filter_map(|l| l.split_whitespace().nth(3)) {
+        assert!(local.starts_with("127.0.0.1:"), "B listens on {local}: {listening}");
+    }
     let got = samples_within(&sub, 500, node_support::PATIENCE);
     let logs = |ta: &ChildProc, tb: &ChildProc| {
         format!(
@@ -179,8 +187,8 @@ fn samples_cross_over_mutual_tls_and_a_peer_without_a_certificate_gets_nothing()
         )
     };
     assert!(got.len() >= 500, "only {} samples over TLS: {}", got.len(), logs(&ta, &tb));
-    for w in got.windows(2) {
-        assert_eq!(w[1].tick, w[0].tick + 1, "a gap over TLS: {}", logs(&ta, &tb));
+    for (i, w) in got.windows(2).enumerate() {
+        assert_eq!(w[1].tick, w[0].tick + 1, "a gap over TLS after {i} samples: {}", logs(&ta, &tb));
     }
 
     // SIGPIPE, what the kernel sends a writer to a socket its peer has closed, ends neither

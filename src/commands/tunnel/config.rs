@@ -22,8 +22,13 @@ pub fn zenoh_config(args: &TunnelArgs) -> Result<zenoh::Config> {
     for e in args.listen.iter().chain(&args.connect) {
         check_endpoint(e)?;
     }
+    // A file's own `listen` endpoints stand. Without them, zenoh would listen on every interface
+    // on a random port in plain TCP (its peer default), beside the file's TLS: the loopback
+    // default applies then too.
+    let endpoints = |c: &zenoh::Config| c.get_json("listen/endpoints").unwrap_or_default();
+    let file_listens = from_file && endpoints(&c) != endpoints(&zenoh::Config::default());
     let listen =
-        if args.listen.is_empty() && !from_file { vec![default_listen()] } else { args.listen.clone() };
+        if args.listen.is_empty() && !file_listens { vec![default_listen()] } else { args.listen.clone() };
     let mut set = |key: &str, value: String| {
         c.insert_json5(key, &value).map_err(|e| anyhow!("zenoh setting {key} = {value}: {e}"))
     };
@@ -82,6 +87,25 @@ mod tests {
         assert_eq!(json("scouting/multicast/enabled"), "false");
         assert_eq!(json("scouting/gossip/enabled"), "false");
         assert_eq!(json("mode"), r#""peer""#);
+    }
+
+    #[test]
+    fn a_file_without_listen_endpoints_listens_on_loopback_only() {
+        let dir = std::env::temp_dir().join(format!("tunnel-config-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (bare, own) = (dir.join("bare.json5"), dir.join("own.json5"));
+        std::fs::write(&bare, "{ transport: { link: { tls: { enable_mtls: true } } } }").unwrap();
+        std::fs::write(&own, r#"{ listen: { endpoints: ["tls/10.0.0.1:7447"] } }"#).unwrap();
+        let with_file = |path: &std::path::Path, listen: &[&str]| {
+            let mut a = args(listen, &["tls/10.0.0.2:7447"]);
+            a.zenoh_config = Some(path.to_path_buf());
+            zenoh_config(&a).unwrap().get_json("listen/endpoints").unwrap()
+        };
+        // Not zenoh's peer default, `tcp/[::]:0`: every interface, plain TCP, beside the TLS.
+        assert_eq!(with_file(&bare, &[]), r#"["tcp/127.0.0.1:7447"]"#);
+        assert_eq!(with_file(&own, &[]), r#"["tls/10.0.0.1:7447"]"#);
+        assert_eq!(with_file(&bare, &["tls/10.0.0.3:7447"]), r#"["tls/10.0.0.3:7447"]"#);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
