@@ -55,7 +55,12 @@ impl Cmd {
     /// kernel would end the whole process instead, without a word. A tunnel died so when a TLS
     /// peer it had refused had already closed its end.
     fn holds_peers(&self) -> bool {
-        matches!(self, Cmd::Gateway(_) | Cmd::Tunnel(_) | Cmd::Bench(_) | Cmd::Soak(_))
+        match self {
+            Cmd::Gateway(_) | Cmd::Tunnel(_) | Cmd::Soak(_) => true,
+            // The model and node benches write a report and hold no socket: `| head` as usual.
+            Cmd::Bench(b) => b.gateway || b.foxglove || b.tunnel || b.zenoh_bare.is_some(),
+            _ => false,
+        }
     }
 }
 
