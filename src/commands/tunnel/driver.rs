@@ -59,11 +59,18 @@ pub fn run(instance: &str, zenoh_config: zenoh::Config, announced: u32, poll: Du
         reopening = true;
         match run_session(instance, &config, &session, &ticks, announced, poll)? {
             Ended::Stopped => break,
-            Ended::Reopen(why) => println!("tunnel: {why}; opening a fresh zenoh session"),
+            Ended::Reopen(why) => say(format_args!("tunnel: {why}; opening a fresh zenoh session")),
         }
     }
-    println!("tunnel: stopped");
+    say(format_args!("tunnel: stopped"));
     Ok(())
+}
+
+/// A status line on stdout. A stdout that has gone (a closed pipe, a restarted journal) ends
+/// the line, not the tunnel: `println!` would panic.
+fn say(line: std::fmt::Arguments<'_>) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stdout(), "{line}");
 }
 
 /// How many times a fresh session is tried, a second apart, before the tunnel gives up.
@@ -114,7 +121,10 @@ fn run_session(
     let _a = waitset.attach_notification(&arrivals).map_err(|e| anyhow!("wait set: {e:?}"))?;
     let _t = waitset.attach_notification(ticks).map_err(|e| anyhow!("wait set: {e:?}"))?;
 
-    println!("tunnel: scraper/{instance}/ over zenoh as peer {} (wire version {announced})", session.zid());
+    say(format_args!(
+        "tunnel: scraper/{instance}/ over zenoh as peer {} (wire version {announced})",
+        session.zid()
+    ));
     let mut health = Health::default();
     let mut last_discovery: Option<(Instant, u64)> = None;
     let mut last_health = Instant::now();
