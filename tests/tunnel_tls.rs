@@ -1,7 +1,9 @@
 //! `scraper-sim tunnel` over Zenoh's TLS with mutual authentication (the configuration
 //! documented in docs/hosts.md), with a throwaway CA and certificates made by `openssl` for
-//! the test: samples cross between two hosts whose certificates the CA signed, and a tunnel
-//! without a client certificate receives nothing.
+//! the test: samples cross between two hosts whose certificates the CA signed, without a gap,
+//! and a tunnel without a client certificate receives nothing. The listener outlives the peer it
+//! refused, both tunnels outlive SIGPIPE, and the connecting side, whose file names no `listen`
+//! endpoint, listens on loopback alone.
 
 mod node_support;
 mod tunnel_support;
