@@ -200,4 +200,23 @@ fn samples_cross_over_mutual_tls_and_a_peer_without_a_certificate_gets_nothing()
     let more = samples_within(&sub, 200, node_support::PATIENCE);
     assert!(more.len() >= 200, "only {} samples after SIGPIPE", more.len());
     assert!(ta.running() && tb.running(), "a tunnel ended by SIGPIPE: {}{}", ta.stderr(), tb.stderr());
+
+    // A tunnel whose stdout has gone (a closed pipe) drops its status lines and runs on; SIGTERM
+    // still ends it cleanly. Another instance, on B's loopback: nothing leaves the host.
+    let mut orphan = pair
+        .b
+        .sim(&["tunnel", "--instance", &unique_instance("tun-orphan"), "--listen", "tcp/127.0.0.1:17448"])
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(orphan.stdout.take());
+    std::thread::sleep(Duration::from_secs(2));
+    let ran = orphan.try_wait().unwrap().is_none();
+    let term = Command::new("kill").args(["-TERM", &orphan.id().to_string()]).status().unwrap();
+    let o = orphan.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(ran && term.success(), "the tunnel without a stdout ended: {:?} {err}", o.status);
+    assert!(o.status.success() && err.is_empty(), "{:?}: {err}", o.status);
 }
