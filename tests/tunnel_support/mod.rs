@@ -155,11 +155,8 @@ impl NetPair {
     /// `scraper-sim tunnel` on both hosts (A listens, B connects), waiting until both run.
     pub fn tunnels(&self, instance: &str) -> (ChildProc, ChildProc) {
         // Their warnings (a lost peer, a descriptor not served) are in their stderr for a failure.
-        let logged = |c: &mut Command| {
-            c.env("RUST_LOG", "warn");
-        };
-        let a = spawn_tunnel(&self.a, instance, &["--listen", &self.a.endpoint()], "a", logged);
-        let b = spawn_tunnel(&self.b, instance, &["--connect", &self.a.endpoint()], "b", logged);
+        let a = tunnel_logged(&self.a, instance, &["--listen", &self.a.endpoint()], "a");
+        let b = tunnel_logged(&self.b, instance, &["--connect", &self.a.endpoint()], "b");
         (a, b)
     }
 }
