@@ -269,8 +269,8 @@ fn active_faults(frame: &mut Frame, area: Rect, s: &Status, truth: Option<&Truth
     let active: Vec<_> = CATALOGUE.iter().filter(|f| s.fault_mask & (1 << f.kind.index()) != 0).collect();
     // The target as the menu shows it (`‹d1›`, `‹v_n›`, `‹both:120m›`); none for the default.
     let target = |f: &FaultInfo| {
-        let label = truth.and_then(|t| t.faults.get(f.kind.index()))?;
-        let text = (usize::from(label.kind) == f.kind.index() + 1).then(|| text_of_label(label))?;
+        // Labels sit at their kind's index; an empty slot's text is empty.
+        let text = text_of_label(truth?.faults.get(f.kind.index())?);
         (!text.is_empty()).then(|| format!("  ‹{text}›"))
     };
     let mut lines: Vec<Line> = if active.is_empty() {
