@@ -215,6 +215,14 @@ fn samples_cross_over_mutual_tls_and_a_peer_without_a_certificate_gets_nothing()
     std::thread::sleep(Duration::from_secs(2));
     let ran = orphan.try_wait().unwrap().is_none();
     let term = Command::new("kill").args(["-TERM", &orphan.id().to_string()]).status().unwrap();
+    // A bounded wait: a tunnel that ignored SIGTERM fails the test instead of hanging it.
+    let t0 = Instant::now();
+    while orphan.try_wait().unwrap().is_none() {
+        if t0.elapsed() > node_support::PATIENCE {
+            let _ = orphan.kill();
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
     let o = orphan.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(ran && term.success(), "the tunnel without a stdout ended: {:?} {err}", o.status);
