@@ -202,7 +202,9 @@ fn samples_cross_over_mutual_tls_and_a_peer_without_a_certificate_gets_nothing()
     assert!(ta.running() && tb.running(), "a tunnel ended by SIGPIPE: {}{}", ta.stderr(), tb.stderr());
 
     // A tunnel whose stdout has gone (a closed pipe) drops its status lines and runs on; SIGTERM
-    // still ends it cleanly. Another instance, on B's loopback: nothing leaves the host.
+    // still ends it cleanly. Its first line says it runs (its SIGTERM handler is up); then the
+    // pipe is closed, so its last line, "tunnel: stopped", meets a reader that has gone. Another
+    // instance, on B's loopback: nothing leaves the host.
     let mut orphan = pair
         .b
         .sim(&["tunnel", "--instance", &unique_instance("tun-orphan"), "--listen", "tcp/127.0.0.1:17448"])
@@ -211,9 +213,17 @@ fn samples_cross_over_mutual_tls_and_a_peer_without_a_certificate_gets_nothing()
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    drop(orphan.stdout.take());
-    std::thread::sleep(Duration::from_secs(2));
-    let ran = orphan.try_wait().unwrap().is_none();
+    let stdout = orphan.stdout.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    // The reader thread owns the pipe: it closes it once it has the first line.
+    std::thread::spawn(move || {
+        let mut line = String::new();
+        let _ = std::io::BufRead::read_line(&mut std::io::BufReader::new(stdout), &mut line);
+        let _ = tx.send(line);
+    });
+    let first = rx.recv_timeout(node_support::PATIENCE).unwrap_or_default();
+    std::thread::sleep(Duration::from_millis(100)); // the pipe is closed by now
+    let ran = first.starts_with("tunnel: scraper/") && orphan.try_wait().unwrap().is_none();
     let term = Command::new("kill").args(["-TERM", &orphan.id().to_string()]).status().unwrap();
     // A bounded wait: a tunnel that ignored SIGTERM fails the test instead of hanging it.
     let t0 = Instant::now();
@@ -225,6 +235,6 @@ fn samples_cross_over_mutual_tls_and_a_peer_without_a_certificate_gets_nothing()
     }
     let o = orphan.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(ran && term.success(), "the tunnel without a stdout ended: {:?} {err}", o.status);
+    assert!(ran && term.success(), "the tunnel did not run ({first:?}): {:?} {err}", o.status);
     assert!(o.status.success() && err.is_empty(), "{:?}: {err}", o.status);
 }

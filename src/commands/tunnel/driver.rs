@@ -38,6 +38,10 @@ enum Ended {
 
 /// Runs the tunnel until SIGINT/SIGTERM, or until a peer of another wire version shows up.
 pub fn run(instance: &str, zenoh_config: zenoh::Config, announced: u32, poll: Duration) -> Result<()> {
+    // Install iceoryx2's handlers (they record the signal) now, as the node and the gateways do:
+    // the wait set would install them at its first wait only, and a SIGTERM during the start-up
+    // (opening the session and the bridges, a second or more) ended the tunnel uncleanly.
+    let _ = iceoryx2_bb_posix::signal::SignalHandler::termination_requested();
     let config = bus::services::config()?;
     // The services, created here with the node's settings and wire version unless the node
     // (or an earlier tunnel) made them: what a mirror of them on this host must look like.
