@@ -28,8 +28,10 @@ done
 # The Python controller's tests run in .venv with the official iceoryx2 package (PyPI).
 scripts/setup-python.sh
 
-cargo build --release --workspace --all-targets
-cargo test --release --workspace
+# The Python package's crate is left to maturin (its wheel, above, is what pytest tests below): a
+# workspace build of it would compile PyO3 once more, for a library nothing else loads.
+cargo build --release --workspace --exclude scraper-sim-python --all-targets
+cargo test --release --workspace --exclude scraper-sim-python
 
 # The Python package scraper_sim (python/, installed into .venv by setup-python.sh above): pytest
 # against the CLI just built, Dask on a LocalCluster included.

@@ -1,6 +1,6 @@
 //! End-to-end tests of `scraper-sim batch`: files, manifest, determinism and bad input.
 
-mod cli_support;
+use crate::cli_support;
 
 use cli_support::*;
 use std::path::Path;

@@ -2,7 +2,7 @@
 //! merge into exactly the files and manifest of one `batch`; overlapping, missing, mismatched,
 //! unfinished and corrupt shards and bad `--shard` values are refused with one line.
 
-mod cli_support;
+use crate::cli_support;
 
 use cli_support::*;
 use sha2::Digest;

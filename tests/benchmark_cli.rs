@@ -2,9 +2,8 @@
 //! hand-made alarm files give exactly the expected figures, bad alarm files exit 2 naming the row
 //! and the column, and Parquet files read in pyarrow/pandas give exactly the CSV's values.
 
-mod cli_support;
-mod controller_support;
-mod node_support;
+use crate::cli_support;
+use crate::controller_support;
 
 use cli_support::{TempDir, bin};
 use serde_json::Value;

@@ -4,9 +4,9 @@
 //! both tell a frozen node (seen by its status alone) and exit 3 within a bounded time; the
 //! Modbus gateway's e-stop coil reaches the node over `hmi_request`.
 
-mod controller_support;
-mod gateway_support;
-mod node_support;
+use crate::controller_support;
+use crate::gateway_support;
+use crate::node_support;
 
 use bus::client::HMI_TRANSPORT_ENV;
 use controller_support::*;

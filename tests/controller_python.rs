@@ -4,8 +4,8 @@
 //! trips every drive by the watchdog within the watchdog time + 1 tick; in lockstep it is
 //! deterministic and decides exactly as the Rust reference controller does.
 
-mod controller_support;
-mod node_support;
+use crate::controller_support;
+use crate::node_support;
 
 use bus::wire::Sample;
 use controller_support::*;

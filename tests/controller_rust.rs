@@ -4,8 +4,8 @@
 //! sender is rejected and counted while the node and the controller carry on; a repeated
 //! heartbeat does not keep the watchdog happy; two lockstep runs are bit-identical.
 
-mod controller_support;
-mod node_support;
+use crate::controller_support;
+use crate::node_support;
 
 use bus::wire::*;
 use controller_support::*;

@@ -5,9 +5,8 @@
 //! exception 03 / BadInvalidArgument, from the gateway or as the node's verdict (a chain point
 //! beyond the chain), and nothing is injected.
 
-mod controller_support;
-mod gateway_support;
-mod node_support;
+use crate::gateway_support;
+use crate::node_support;
 
 use bus::catalog::{CHANNEL_NAMES, FaultKind};
 use bus::client::Subscription;

@@ -5,8 +5,8 @@
 //! `--decimate N`; a client that stops reading is dropped while the node publishes every tick
 //! and the gateway goes on serving others; bad options exit 2 in one line, no node exits 3.
 
-mod controller_support;
-mod node_support;
+use crate::controller_support;
+use crate::node_support;
 
 use controller_support::{repo, venv_python};
 use node_support::*;

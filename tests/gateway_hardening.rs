@@ -4,9 +4,8 @@
 //! half-sent frames (slowloris), silent connections (half-open) and more clients than
 //! `--max-clients`.
 
-mod controller_support;
-mod gateway_support;
-mod node_support;
+use crate::gateway_support;
+use crate::node_support;
 
 use gateway_support::*;
 use node_support::*;

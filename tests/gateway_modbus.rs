@@ -5,9 +5,9 @@
 //! gets exception 02), and every bad input of the issue, refused or dropped and counted, with the
 //! gateway still serving and the node undisturbed.
 
-mod controller_support;
-mod gateway_support;
-mod node_support;
+use crate::controller_support;
+use crate::gateway_support;
+use crate::node_support;
 
 use bus::wire::*;
 use controller_support::*;

@@ -6,9 +6,9 @@
 //! through the writable variables and, killed, trips the watchdog; and gets the status code of
 //! every bad input while the gateway goes on serving and the node notices nothing.
 
-mod controller_support;
-mod gateway_support;
-mod node_support;
+use crate::controller_support;
+use crate::gateway_support;
+use crate::node_support;
 
 use bus::wire::*;
 use controller_support::*;

@@ -3,7 +3,7 @@
 //! makes `motor`, `batch` and `run` exit 2 with one line naming the file, the field and what is
 //! allowed, before anything runs (no node is started, no dataset is written).
 
-mod cli_support;
+use crate::cli_support;
 
 use cli_support::*;
 use std::path::Path;

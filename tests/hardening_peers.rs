@@ -11,7 +11,7 @@
 //! (`bus::services::tests::a_client_of_another_wire_version_is_told_both_versions`), and a
 //! stalled 8-deep subscriber does not slow the node (`node_bus::a_stalled_subscriber_does_not_slow_the_node`).
 
-mod node_support;
+use crate::node_support;
 
 use bus::BusError;
 use bus::client::Bus;
@@ -248,8 +248,11 @@ fn peer_controller_process() {
 }
 
 fn spawn_controller(prefix: &str, instance: &str) -> Child {
+    // The helper's name in the harness: its module path below the test crate's root.
+    let path = concat!(module_path!(), "::peer_controller_process");
+    let name = path.split_once("::").map_or(path, |(_crate, name)| name);
     let mut c = Command::new(std::env::current_exe().unwrap());
-    c.args(["--exact", "peer_controller_process", "--ignored", "--nocapture", "--test-threads", "1"])
+    c.args(["--exact", name, "--ignored", "--nocapture", "--test-threads", "1"])
         .env("HARDENING_CONTROLLER", instance)
         .env(services::PREFIX_ENV, prefix);
     quiet(c).spawn().unwrap()

@@ -4,7 +4,7 @@
 //! cannot attach, and that iceoryx2's `dev_permissions` feature (everything world-accessible) is
 //! enabled nowhere in the workspace.
 
-mod node_support;
+use crate::node_support;
 
 use bus::services;
 use node_support::*;

@@ -2,7 +2,7 @@
 //! complete frame and `replay` says what was lost; a new node on the same instance starts with
 //! no manual cleanup, and its own recording is whole.
 
-mod node_support;
+use crate::node_support;
 
 use node_support::*;
 use std::path::{Path, PathBuf};

@@ -2,7 +2,7 @@
 //! effect shows in `status`, runtime faults change the physics, e-stop opens every drive on its
 //! tick, refusals exit 2 with the node's reason, and a missing node exits 3.
 
-mod node_support;
+use crate::node_support;
 
 use bus::wire::{Sample, Truth};
 use node_support::{NodeProc, PATIENCE, unique_instance};

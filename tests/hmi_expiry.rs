@@ -3,7 +3,7 @@
 //! resumes (SIGCONT) the request is refused as expired and never takes effect: no event, the
 //! state unchanged.
 
-mod node_support;
+use crate::node_support;
 
 use bus::client::Bus;
 use bus::services::{self, Leaf};

@@ -4,7 +4,7 @@
 //! over it replays bit for bit; a frozen or gone node is unreachable (exit 3), never a hang,
 //! and a thawed one answers again.
 
-mod node_support;
+use crate::node_support;
 
 use bus::client::{Bus, HMI_TRANSPORT_ENV, HmiTransport};
 use bus::wire::HmiRequest;

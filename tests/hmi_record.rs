@@ -1,7 +1,7 @@
 //! `scraper-hmi record` of a live real-time session with operator commands and faults replays
 //! bit for bit with `scraper-sim replay --verify`.
 
-mod node_support;
+use crate::node_support;
 
 use node_support::{NodeProc, unique_instance};
 use std::path::PathBuf;

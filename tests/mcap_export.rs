@@ -5,8 +5,8 @@
 //! checksum. A live export (`run --record-mcap`) holds exactly what `replay --mcap` of the
 //! run's recording holds; a damaged recording is refused (exit 2, one line) unless `--partial`.
 
-mod controller_support;
-mod node_support;
+use crate::controller_support;
+use crate::node_support;
 
 use controller_support::{repo, venv_python};
 use node_support::{NodeProc, bin, unique_instance};

@@ -2,7 +2,7 @@
 //! take effect at their tick, runs are bit-identical across time modes, and a stalled reader
 //! does not slow the node.
 
-mod node_support;
+use crate::node_support;
 
 use bus::wire::*;
 use node_support::*;

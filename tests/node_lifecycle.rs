@@ -1,7 +1,7 @@
 //! End-to-end tests of the node's life: a second node on an instance is refused, a node killed
 //! with SIGKILL is replaced without manual cleanup, and clients tell "no simulator" apart.
 
-mod node_support;
+use crate::node_support;
 
 use bus::BusError;
 use bus::client::Bus;

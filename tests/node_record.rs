@@ -3,9 +3,8 @@
 //! --verify`; a SIGKILL mid-recording leaves a readable prefix that replays, and the instance
 //! restarts without cleanup; the loop thread allocates nothing for the recording.
 
-#[path = "../bus/tests/common/loop_alloc.rs"]
-mod loop_alloc;
-mod node_support;
+use crate::loop_alloc;
+use crate::node_support;
 
 use bus::node::{self, NodeOptions, TimeMode};
 use bus::recorder::RecordOptions;

@@ -3,7 +3,7 @@
 //! samples (and dataset rows) of the run that never stopped; snapshots while paused, unwritable
 //! paths and options that do not fit a snapshot.
 
-mod node_support;
+use crate::node_support;
 
 use bus::wire::*;
 use node_support::*;

@@ -3,7 +3,7 @@
 //! a controller in this process (bit-identical closed-loop runs, the timeout as a watchdog,
 //! operator requests served while the node waits).
 
-mod node_support;
+use crate::node_support;
 
 use bus::client::{Bus, HmiClient, Subscription};
 use bus::wire::*;

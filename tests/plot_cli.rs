@@ -1,6 +1,6 @@
 //! `scraper-sim plot` end to end: synthetic dataset files in, PNG and SVG figures out.
 
-mod cli_support;
+use crate::cli_support;
 
 use cli_support::*;
 use std::fmt::Write as _;

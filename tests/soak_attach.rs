@@ -2,8 +2,8 @@
 //! the soak samples the bus, checks the e-stop through the HMI, starts and kills nothing, and
 //! says which checks it skipped; the rig runs on after it. With no node there, exit 3.
 
-mod node_support;
-mod soak_support;
+use crate::node_support;
+use crate::soak_support;
 
 use bus::client::Bus;
 use node_support::{ChildProc, NodeProc, PATIENCE, unique_instance, workspace_bin};

@@ -3,8 +3,8 @@
 //! offline on the same session's recording (`replay --out` writes its data and the recorded
 //! verdicts as alarms.csv), field for field.
 
-mod node_support;
-mod soak_support;
+use crate::node_support;
+use crate::soak_support;
 
 use node_support::bin;
 use soak_support::Scratch;

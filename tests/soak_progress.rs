@@ -2,8 +2,8 @@
 //! `--json`) and passes; a soak ended by SIGINT (Ctrl-C) still writes its report, with the
 //! verdict for the part that ran and "cut short".
 
-mod node_support;
-mod soak_support;
+use crate::node_support;
+use crate::soak_support;
 
 use node_support::PATIENCE;
 use soak_support::Scratch;

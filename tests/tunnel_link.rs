@@ -3,8 +3,8 @@
 //! watchdog time + 1 tick of the last heartbeat that crossed; bringing it back up recovers the
 //! link with nothing restarted: samples flow again and a new controller takes over.
 
-mod node_support;
-mod tunnel_support;
+use crate::node_support;
+use crate::tunnel_support;
 
 use bus::client::Bus;
 use bus::wire::Sample;

@@ -4,8 +4,8 @@
 //! and when it stops the watchdog trips every drive within the watchdog time + 1 tick; a
 //! tunnel of another wire version is refused.
 
-mod node_support;
-mod tunnel_support;
+use crate::node_support;
+use crate::tunnel_support;
 
 use bus::client::Bus;
 use bus::wire::Sample;

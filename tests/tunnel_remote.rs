@@ -6,8 +6,8 @@
 //! local lockstep run; `scraper-ctl` on B runs the conveyor in realtime and, killed, trips the
 //! drives on A by the watchdog.
 
-mod node_support;
-mod tunnel_support;
+use crate::node_support;
+use crate::tunnel_support;
 
 #[allow(unused_imports)]
 use bus::client as _;

@@ -5,8 +5,8 @@
 //! refused, both tunnels outlive SIGPIPE, and the connecting side, whose file names no `listen`
 //! endpoint, listens on loopback alone.
 
-mod node_support;
-mod tunnel_support;
+use crate::node_support;
+use crate::tunnel_support;
 
 use bus::client::Bus;
 use bus::wire::Sample;
