@@ -131,6 +131,7 @@ impl Simulation {
         let st = sim.stage_at(sim.now_ns(), sim.state.conducted);
         sim.signals = sim.plant.derivatives(&sim.state.x, &mut sim.scratch.k[0], &st);
         sim.scratch.first_stage = Some(st);
+        sim.outputs.faults = sim.state.faults;
         sim.fill_outputs();
         sim
     }
@@ -293,6 +294,9 @@ impl Simulation {
         }
         if !inputs.commands.is_empty() {
             self.fault_classes = FaultClasses::of(&self.state.faults);
+            // The table changes only with a command: copied here, not every tick (it is a
+            // kilobyte).
+            self.outputs.faults = self.state.faults;
         }
         let t0 = self.now_ns();
         for s in 0..u64::from(self.substeps_per_tick) {
@@ -495,7 +499,6 @@ impl Simulation {
         o.measured = *self.transducers.held();
         o.truth = truth;
         o.fault_mask = st.faults.active_mask(now);
-        o.faults = st.faults;
         o.run_state = st.run_state;
         o.control_mode = st.control_mode;
         o.contactor_closed = drive_on;
