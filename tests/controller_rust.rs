@@ -44,9 +44,15 @@ fn starts_holds_at_speed_and_a_kill_trips_by_the_watchdog() {
     );
     assert!(mains_tick >= aux + 500, "main drives {} ticks after the auxiliary one", mains_tick - aux);
     assert!(mains["aux_current_a"].as_f64().unwrap() < 2.0 * 268.0, "{mains}");
-    let during_aux =
-        watch.since(aux + 2).find(|s| s.tick < mains_tick).expect("a status while only aux runs");
-    assert_eq!(during_aux.drives.map(|d| d.contactor), [0, 0, 1], "{during_aux:?}");
+    // Between the two closings only the auxiliary contactor closes. It may close a few ticks
+    // after `close_aux`: on a loaded host a command can arrive for a tick already past, and
+    // the controller sends it again (REASON_PAST_TICK).
+    let between: Vec<_> = watch.since(aux).filter(|s| s.tick < mains_tick).collect();
+    assert!(
+        between.iter().any(|s| s.drives.map(|d| d.contactor) == [0, 0, 1]),
+        "no status with the auxiliary drive alone closed between ticks {aux} and {mains_tick}: {between:?}"
+    );
+    assert!(between.iter().all(|s| s.drives[0].contactor == 0 && s.drives[1].contactor == 0), "{between:?}");
 
     let k = kill_and_trip(&mut node, &mut ctl, &mut watch, WATCHDOG_NS);
     eprintln!(
