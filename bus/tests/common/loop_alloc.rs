@@ -1,7 +1,8 @@
 //! A counting global allocator that counts only on the node's loop thread: the node calls
 //! [`edge`] (its `on_loop_edge` hook) when the thread starts and stops, and allocations made
-//! in between are counted. Shared by `bus/tests/loop_allocations.rs` and
-//! `tests/node_record.rs` (included by path: two test crates).
+//! in between are counted. Shared by `bus/tests/loop_allocations.rs` and the end-to-end tests'
+//! `tests/node_record.rs` (included by path into both test crates; in `tests/e2e.rs` it is the
+//! allocator of the whole binary, and counts only on the thread `node_record`'s node arms).
 
 use bus::client::{Bus, Subscription};
 use bus::node::LoopEdge;
