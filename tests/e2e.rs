@@ -5,7 +5,8 @@
 //! of iceoryx2's generic services, and linked them, so the 37 binaries took 450 s of a clean
 //! build against this one's 123 s (docs/performance.md). One harness also runs tests of
 //! different files side by side, where cargo ran the binaries one after another. Pick tests by
-//! module path, e.g. `cargo test --release --test e2e tunnel_tls::`.
+//! module path, e.g. `cargo test --release --workspace --test e2e tunnel_tls::` (`--workspace`
+//! keeps scripts/test.sh's build: a package built alone gets other cargo features).
 
 // The support code, shared by the modules below.
 mod cli_support;
