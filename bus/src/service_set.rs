@@ -172,5 +172,9 @@ mod tests {
         let bus = crate::client::Bus::open_unchecked_in("held", config).unwrap();
         assert!(bus.samples(8192).is_ok() && bus.controller().is_ok() && bus.ticks().is_ok());
         assert!(bus.gateway_status().unwrap().is_some() && bus.gateway_publisher().is_ok());
+        drop(bus);
+        drop(_set);
+        drop(node);
+        services::remove_test_node_counter(&prefix);
     }
 }

@@ -79,5 +79,10 @@ mod tests {
         assert_eq!(got.len(), 3);
         assert_eq!((got[2].tick, got[2].alarm, got[2].fault_code, got[2].score), (2, 1, 2, 2.0));
         assert_eq!(got[0].alarm, 0);
+        drop(tx);
+        drop(detector);
+        drop(sub);
+        drop(bus);
+        crate::services::remove_test_node_counter(&prefix);
     }
 }
