@@ -62,16 +62,8 @@ struct Teardown {
 impl Drop for Teardown {
     fn drop(&mut self) {
         cleanup_prefix(&self.prefix);
-        // iceoryx2's node counter of the prefix outlives every node; the prefix is this run's own,
-        // so nothing will use it again.
-        let counter = |e: &std::fs::DirEntry| {
-            let n = e.file_name().to_string_lossy().into_owned();
-            n.starts_with(&self.prefix) && n.ends_with(".global_mgmt")
-        };
-        for e in std::fs::read_dir("/dev/shm").into_iter().flatten().flatten() {
-            if !self.files && counter(&e) {
-                let _ = std::fs::remove_file(e.path());
-            }
+        if !self.files {
+            remove_node_counter(&self.prefix);
         }
         if self.files {
             let ours = |e: &std::fs::DirEntry| e.file_name().to_string_lossy().starts_with(&self.prefix);

@@ -16,6 +16,17 @@ pub const PATIENCE: Duration = Duration::from_secs(120);
 
 static COUNTER: AtomicU32 = AtomicU32::new(0);
 
+/// Removes the `…global_mgmt` segment of a test's own iceoryx2 prefix from /dev/shm: iceoryx2's
+/// node counter, which outlives every node of the prefix (nothing uses the prefix again).
+pub fn remove_node_counter(prefix: &str) {
+    for e in std::fs::read_dir("/dev/shm").into_iter().flatten().flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if name.starts_with(prefix) && name.ends_with(".global_mgmt") {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
 /// A fresh instance name per test and process.
 pub fn unique_instance(tag: &str) -> String {
     format!("t-{tag}-{}-{}", std::process::id(), COUNTER.fetch_add(1, Ordering::Relaxed))

@@ -4,7 +4,7 @@
 
 #![allow(dead_code)]
 
-use crate::node_support::{ChildProc, bin};
+use crate::node_support::{ChildProc, bin, remove_node_counter};
 use bus::client::Bus;
 use bus::services;
 use std::path::PathBuf;
@@ -53,18 +53,6 @@ impl Drop for Scratch {
         if let Ok(config) = services::config_with(Some(&self.prefix), None) {
             drop(Bus::open_unchecked_in("cleanup", config));
         }
-        // iceoryx2's node counter of the prefix outlives every node; the prefix is this run's
-        // own, so nothing will use it again.
         remove_node_counter(&self.prefix);
-    }
-}
-
-/// Removes the `…global_mgmt` segment of `prefix` from /dev/shm.
-pub fn remove_node_counter(prefix: &str) {
-    for e in std::fs::read_dir("/dev/shm").into_iter().flatten().flatten() {
-        let name = e.file_name().to_string_lossy().into_owned();
-        if name.starts_with(prefix) && name.ends_with(".global_mgmt") {
-            let _ = std::fs::remove_file(e.path());
-        }
     }
 }
