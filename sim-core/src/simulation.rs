@@ -8,7 +8,7 @@ use crate::outputs::{MAX_COMMANDS_PER_TICK, OperatorCommand, Outputs};
 use crate::params::Params;
 use crate::plant::chain_faults::ChainFaults;
 use crate::plant::gear_wear;
-use crate::plant::{AUX_DRIVE, DRIVES, Plant, PlantSignals, STATES_PER_DRIVE, StageInputs, W_M, supply};
+use crate::plant::{AUX_DRIVE, DRIVES, Plant, PlantSignals, StageInputs, W_M, drive_state, supply};
 use crate::profile::Ramp;
 use crate::rms::SlidingRms;
 use crate::state::SimState;
@@ -316,9 +316,9 @@ impl Simulation {
         for d in 0..DRIVES {
             for axis in 0..2 {
                 if self.state.conducted[d][axis] && !axes[d][axis] {
-                    let o = d * STATES_PER_DRIVE + axis * 3;
+                    let flux = |j: usize| drive_state(d, axis * 3 + j);
                     let x = &mut self.state.x;
-                    x[o] = self.plant.motor.open_stator_flux(x[o + 1], x[o + 2]);
+                    x[flux(0)] = self.plant.motor.open_stator_flux(x[flux(1)], x[flux(2)]);
                     self.scratch.first_stage = None;
                 }
             }
@@ -478,7 +478,7 @@ impl Simulation {
         for d in 0..DRIVES {
             o.motor_torque_nm[d] = self.signals.motor[d].torque_nm;
             o.current_a[d] = truth[Channel::I0 as usize + d];
-            o.motor_speed_rad_s[d] = st.x[d * STATES_PER_DRIVE + W_M];
+            o.motor_speed_rad_s[d] = st.x[drive_state(d, W_M)];
             o.thermal_fraction[d] = st.relays[d].thermal_fraction();
             o.control_voltage_on[d] = match st.control_mode {
                 ControlMode::Local => st.sequencer.requests(d, now),

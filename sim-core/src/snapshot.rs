@@ -13,8 +13,8 @@ use serde::{Deserialize, Serialize};
 pub const MAGIC: [u8; 8] = *b"SCRSNAP\0";
 /// Bumped whenever [`SimState`] or [`Params`] change shape (4: `chain.slack`, `[sprocket]`,
 /// the contactor faults' `contacts_closed`; 5: `gearbox.mesh_teeth`, the sprocket angles always
-/// in the state, the fault GW).
-pub const FORMAT_VERSION: u32 = 5;
+/// in the state, the fault GW; 6: the drives' states interleaved, `plant::drive_state`).
+pub const FORMAT_VERSION: u32 = 6;
 const HEADER_LEN: usize = 8 + 4 + 8 + 8;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -85,11 +85,12 @@ fn force_balance_full_load() {
 }
 
 /// Typical magnitude of each state, so that one max-norm weighs fluxes, speeds, twists, chain
-/// speeds and spring forces alike: per drive [6 fluxes, ω_m, ω_t, φ, f], then 2N speeds, 2N forces.
+/// speeds and spring forces alike: the drives' [6 fluxes, ω_m, ω_t, φ, f], interleaved (state k of
+/// drive d at 3k + d), then 2N speeds, 2N forces.
 fn state_scale(i: usize, nodes: usize) -> f64 {
     let chain = 30;
     if i < chain {
-        match i % 10 {
+        match i / 3 {
             0..=5 => 1.3, // U_m/ω_supply ≈ 408 V / 314 s⁻¹
             6 | 7 => 157.0,
             _ => 1.0,

@@ -8,6 +8,7 @@ mod common;
 
 use common::*;
 use sim_core::params::{OverloadModel, StartOrder};
+use sim_core::plant::{W_M, drive_state};
 use sim_core::switchgear::{RunState, TripKind};
 use sim_core::{Command, FaultKind, FaultSpec, Inputs, Params, Refusal, Simulation, Verdict};
 
@@ -114,9 +115,9 @@ fn definite_time_overload_trips_s5_with_u2_after_8_s() {
         let motor = &pl.sim.plant().motor;
         let mut phases = [[0.0; 3]; 3];
         for d in 0..3 {
-            let psi = &x[d * 10..d * 10 + 6];
+            let psi: [f64; 6] = std::array::from_fn(|k| x[drive_state(d, k)]);
             // i_s = Γ·ψ depends on the fluxes only; before switch-on ψ = 0 gives 0.
-            let c = motor.derivatives(psi, x[d * 10 + 6], [0.0; 2], [true; 2], &mut scratch);
+            let c = motor.derivatives(&psi, x[drive_state(d, W_M)], [0.0; 2], [true; 2], &mut scratch);
             phases[d] = rms[d].push(c.stator_alpha_a, c.stator_beta_a);
             if o.trips[d].is_none() {
                 let max = phases[d].iter().copied().fold(0.0, f64::max);
@@ -217,8 +218,8 @@ fn locked_rotor_trips_on_thermal_overload_after_the_i2t_time() {
     for _ in 0..20 * TICKS_PER_S {
         let mut st = sim.state().clone();
         for d in 0..3 {
-            w_max = w_max.max(st.x[d * 10 + 6].abs());
-            st.x[d * 10 + 6] = 0.0;
+            w_max = w_max.max(st.x[drive_state(d, W_M)].abs());
+            st.x[drive_state(d, W_M)] = 0.0;
         }
         sim = Simulation::from_state(p.clone(), 1, st);
         let o = sim.step(&Inputs::default());

@@ -27,7 +27,7 @@ fn lanes(f: impl Fn(usize) -> f64) -> V {
     v
 }
 
-/// Drive `d` of each lane (the spare lane repeats drive 0, so that it stays finite).
+/// Drive `d` of each lane, for values from outside the state (the spare lane repeats drive 0).
 const DRIVE_OF_LANE: [usize; LANES] = [0, 1, 2, 0];
 
 /// A value per drive, as lanes.
@@ -42,15 +42,29 @@ pub fn per_drive_flag(f: impl Fn(usize) -> bool) -> [bool; LANES] {
     [f(0), f(1), f(2), f(0)]
 }
 
-/// The states of the three drives as lanes: `x[k][l]` is state k of drive l's block.
+/// The states of the three drives as lanes: `x[k][d]` is state k of drive d, read from the
+/// interleaved layout ([`super::drive_state`]) four at a time. The spare lane reads the next
+/// state along (drive 0's next state, or the chain's first speed after the last): a finite
+/// value whose results are dropped, as every operation on the lanes is lane by lane.
 #[inline(always)]
-pub fn gather(drives: &[f64]) -> [V; STATES_PER_DRIVE] {
-    let drives = &drives[..DRIVES * STATES_PER_DRIVE];
-    let mut x = [[0.0; LANES]; STATES_PER_DRIVE];
-    for (k, x) in x.iter_mut().enumerate() {
-        *x = lanes(|l| drives[DRIVE_OF_LANE[l] * STATES_PER_DRIVE + k]);
+pub fn load(x: &[f64]) -> [V; STATES_PER_DRIVE] {
+    let x = &x[..DRIVES * STATES_PER_DRIVE + 1];
+    let mut v = [[0.0; LANES]; STATES_PER_DRIVE];
+    for (k, v) in v.iter_mut().enumerate() {
+        v.copy_from_slice(&x[k * DRIVES..k * DRIVES + LANES]);
     }
-    x
+    v
+}
+
+/// Writes the drives' rates into `dx` in the interleaved layout, four lanes at a time and in
+/// order, so that each spare lane is overwritten by the next state's drive 0; the last one lands
+/// on the chain's first rate, which the caller writes afterwards.
+#[inline(always)]
+pub fn scatter(d: &[V; STATES_PER_DRIVE], dx: &mut [f64]) {
+    let dx = &mut dx[..DRIVES * STATES_PER_DRIVE + 1];
+    for (k, d) in d.iter().enumerate() {
+        dx[k * DRIVES..k * DRIVES + LANES].copy_from_slice(d);
+    }
 }
 
 /// Per drive, what one stage gives it from outside: its stator voltage, which axes conduct, the
@@ -249,7 +263,16 @@ mod tests {
                 v_sprocket: per_drive(|d| v_b[d]),
                 radius_m: per_drive(|d| r[d]),
             };
-            let rates = derivatives(&motor, &drivetrain, &gather(&drives), &stage);
+            // The interleaved state, and the chain's first speed after it (the last spare lane).
+            let mut x = vec![next(2.0); DRIVES * STATES_PER_DRIVE + 1];
+            for d in 0..DRIVES {
+                for k in 0..STATES_PER_DRIVE {
+                    x[super::super::drive_state(d, k)] = drives[d * STATES_PER_DRIVE + k];
+                }
+            }
+            let rates = derivatives(&motor, &drivetrain, &load(&x), &stage);
+            let mut rates_out = vec![f64::NAN; DRIVES * STATES_PER_DRIVE + 1];
+            scatter(&rates.d_state, &mut rates_out);
             for d in 0..DRIVES {
                 let xs = &drives[d * STATES_PER_DRIVE..(d + 1) * STATES_PER_DRIVE];
                 let mut dx = [0.0; STATES_PER_DRIVE];
@@ -259,6 +282,8 @@ mod tests {
                 let bits = |x: f64| x.to_bits();
                 for (k, want) in dx.iter().enumerate() {
                     assert_eq!(bits(rates.d_state[k][d]), bits(*want), "case {case} drive {d} state {k}");
+                    let stored = rates_out[super::super::drive_state(d, k)];
+                    assert_eq!(bits(stored), bits(*want), "case {case} drive {d} state {k} stored");
                 }
                 let lanes_motor = rates.motor(d);
                 for (got, want) in [

@@ -23,11 +23,18 @@ pub const DRIVES: usize = 3;
 pub const AUX_DRIVE: usize = 2;
 /// States per drive: 6 fluxes, ω_m, ω_t, shaft twist φ, coupling fill f.
 pub const STATES_PER_DRIVE: usize = 10;
-/// Offsets inside a drive's block.
+/// Which state of a drive, k in [`drive_state`].
 pub const W_M: usize = 6;
 pub const W_T: usize = 7;
 pub const TWIST: usize = 8;
 pub const FILL: usize = 9;
+
+/// Where state k of drive d sits in the state vector: the drives interleave, state by state
+/// (k·3 + d), so that the three drives' state k are one contiguous run that the derivative loads
+/// as one vector of lanes (src/plant/drive_lanes.rs), with no gather or scatter.
+pub const fn drive_state(d: usize, k: usize) -> usize {
+    k * DRIVES + d
+}
 
 /// Everything the derivative needs that is not a state: constant over one RK4 stage.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -146,7 +153,7 @@ impl Plant {
         let (sin_t, cos_t) = s.supply_sin_cos;
         let u_m = supply::peak_phase_voltage(s.line_voltage_v);
         let nodes = self.chain.nodes();
-        let (drives, rest) = x.split_at(Self::chain_offset());
+        let rest = &x[Self::chain_offset()..];
         let (chain, angles) = rest.split_at(2 * nodes);
         let v = &chain[..nodes];
         let radius = self.sprocket_radii(angles);
@@ -160,19 +167,12 @@ impl Plant {
             v_sprocket: drive_lanes::per_drive(|d| v[self.chain.sprocket_node(d)]),
             radius_m: drive_lanes::per_drive(|d| radius[Self::sprocket_of(d)]),
         };
-        let rates = drive_lanes::derivatives(
-            &self.motor,
-            &self.drivetrain,
-            &drive_lanes::gather(drives),
-            &drive_stage,
-        );
+        let rates =
+            drive_lanes::derivatives(&self.motor, &self.drivetrain, &drive_lanes::load(x), &drive_stage);
         let mut out = PlantSignals::default();
         let mut chain_force = rates.chain_force_n;
+        drive_lanes::scatter(&rates.d_state, dx);
         for d in 0..DRIVES {
-            let o = d * STATES_PER_DRIVE;
-            for (k, rate) in dx[o..o + STATES_PER_DRIVE].iter_mut().enumerate() {
-                *rate = rates.d_state[k][d];
-            }
             out.motor[d] = rates.motor(d);
             out.shaft_torque_nm[d] = rates.shaft_torque_nm[d];
             out.sprocket_torque_nm[d] = rates.sprocket_torque_nm[d];
@@ -212,7 +212,7 @@ impl Plant {
         x.fill(0.0);
         let f0 = if p.coupling.delayed_fill { p.coupling.initial_fill } else { 1.0 };
         for d in 0..DRIVES {
-            x[d * STATES_PER_DRIVE + FILL] = f0;
+            x[drive_state(d, FILL)] = f0;
         }
         let n = self.chain.nodes();
         x[Self::chain_offset() + n..self.sprocket_offset()].fill(p.chain.pretension_n);
