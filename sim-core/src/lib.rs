@@ -13,6 +13,7 @@
 // than zipped iterators in the physics.
 #![allow(clippy::needless_range_loop)]
 
+mod box_muller;
 pub mod codec;
 pub mod command;
 pub mod equivalent_circuit;

@@ -2,9 +2,11 @@
 //!
 //! Each channel draws from its own ChaCha8 stream keyed by (run seed, channel id) alone, one
 //! normal draw per sampling instant, so that healthy and faulty runs of one seed see the same z.
-//! The normal draw is Box–Muller over the pure-Rust libm (not rand_distr, whose ziggurat tail uses
-//! the platform's ln/exp), so samples are bit-identical across machines.
+//! The normal draw is Box–Muller with the pure-Rust libm's log and cos (not rand_distr, whose
+//! ziggurat tail uses the platform's ln/exp), so samples are bit-identical across machines; the
+//! six channels' draws are formed together by a vectorised port of those two (src/box_muller.rs).
 
+use crate::box_muller;
 use crate::params::Params;
 use crate::transducer_faults::{self, ChannelFault};
 use rand::rngs::ChaCha8Rng;
@@ -99,9 +101,15 @@ impl Transducers {
         faults: &[ChannelFault; CHANNELS],
         t_ns: u64,
     ) {
+        // One draw per channel and instant, even with noise off: every stream's position stays
+        // the same. The six normals are formed together (src/box_muller.rs), libm's bits.
+        let (mut u1, mut u2) = ([1.0; box_muller::WIDTH], [0.0; box_muller::WIDTH]);
         for c in 0..CHANNELS {
-            // One draw per instant even with noise off keeps every stream's position the same.
-            let z = standard_normal(&mut self.rngs[c]);
+            (u1[c], u2[c]) = uniform_pair(&mut self.rngs[c]);
+        }
+        let normals = box_muller::standard_normals(&u1, &u2);
+        for c in 0..CHANNELS {
+            let z = normals[c];
             let s = &self.specs[c];
             let y = if self.enabled {
                 x[c] + s.reference * self.noise_ratio * sigma_multiplier[c] * z
@@ -159,12 +167,12 @@ impl Clone for Transducers {
     }
 }
 
-/// Box–Muller: z = √(−2 ln u1)·cos(2π u2), u1 ∈ (0, 1], u2 ∈ [0, 1).
-fn standard_normal(rng: &mut ChaCha8Rng) -> f64 {
+/// Box–Muller's uniforms u1 ∈ (0, 1], u2 ∈ [0, 1), for z = √(−2 ln u1)·cos(2π u2).
+fn uniform_pair(rng: &mut ChaCha8Rng) -> (f64, f64) {
     const SCALE: f64 = 1.0 / (1u64 << 53) as f64;
     let u1 = ((rng.next_u64() >> 11) + 1) as f64 * SCALE;
     let u2 = (rng.next_u64() >> 11) as f64 * SCALE;
-    libm::sqrt(-2.0 * libm::log(u1)) * libm::cos(2.0 * std::f64::consts::PI * u2)
+    (u1, u2)
 }
 
 #[cfg(test)]
