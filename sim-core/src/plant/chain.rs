@@ -83,6 +83,33 @@ fn net_spring_forces<const SLACK: bool>(v: &[f64], f: &[f64], dv: &mut [f64], cd
     dv[m - 1] = tension(m - 1, 0) - tension(m - 2, m - 1);
 }
 
+/// dv[i] = node(i, tanh(v_i/v_ε)) over a run of nodes. Running, every node's tanh is exactly ±1:
+/// then the sign alone (same bits, less work), taken first and checked in the same pass;
+/// creeping, every node's tanh is its polynomial near 0 (no exp, no division); in between, the
+/// branch-free tanh. The loops vectorise.
+#[inline(always)]
+fn fill_with_resistance_sign(dv: &mut [f64], v: &[f64], inv_v_eps: f64, node: impl Fn(usize, f64) -> f64) {
+    let len = dv.len();
+    let v = &v[..len];
+    let mut saturated = true;
+    for i in 0..len {
+        saturated &= (v[i] * inv_v_eps).abs() > 20.0;
+        dv[i] = node(i, f64::copysign(1.0, v[i]));
+    }
+    if saturated {
+        return;
+    }
+    if v.iter().fold(true, |all, &q| all & ((q * inv_v_eps).abs() < vecmath::TANH_NEAR)) {
+        for i in 0..len {
+            dv[i] = node(i, vecmath::tanh_near(v[i] * inv_v_eps));
+        }
+    } else {
+        for i in 0..len {
+            dv[i] = node(i, vecmath::tanh(v[i] * inv_v_eps));
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Place {
     Sprocket,
@@ -405,51 +432,21 @@ impl ChainModel {
         let len = dv.len();
         let v = &v[..len];
         let (slope, inv_m, inv_v_eps) = (cc.slope_force[class], cc.inv_mass[class], self.inv_v_eps);
-        // Running, every node's tanh is exactly ±1: then the sign alone (same bits, less
-        // work); creeping, every node's tanh is its polynomial near 0 (no exp, no division);
-        // in between, the branch-free tanh. The loops vectorise.
-        let all_saturated = v.iter().fold(true, |all, &q| all & ((q * inv_v_eps).abs() > 20.0));
-        let all_near = !all_saturated
-            && v.iter().fold(true, |all, &q| all & ((q * inv_v_eps).abs() < vecmath::TANH_NEAR));
         if self.polynomial {
             let (a, g_mf_cos) = (cc.friction[class], cc.g_mf_cos[class]);
             let (b, c, d) = (self.b, self.c, self.d);
-            let node = |net: f64, q: f64, sign: f64| {
-                let aq = q.abs();
+            let node = |i: usize, sign: f64| {
+                let aq = v[i].abs();
                 let poly = a + aq * (b + aq * (c + aq * d));
                 let w = g_mf_cos * poly * sign + slope;
-                (net + push - w) * inv_m
+                (net(i) + push - w) * inv_m
             };
-            if all_saturated {
-                for i in 0..len {
-                    dv[i] = node(net(i), v[i], f64::copysign(1.0, v[i]));
-                }
-            } else if all_near {
-                for i in 0..len {
-                    dv[i] = node(net(i), v[i], vecmath::tanh_near(v[i] * inv_v_eps));
-                }
-            } else {
-                for i in 0..len {
-                    dv[i] = node(net(i), v[i], vecmath::tanh(v[i] * inv_v_eps));
-                }
-            }
+            fill_with_resistance_sign(dv, v, inv_v_eps, node);
         } else {
             // b = c = d = 0: the polynomial is a to the bit, so W = (g·m_f·cos γ·a)·sgn + slope.
             let coulomb = cc.coulomb[class];
-            let node = |net: f64, sign: f64| (net + push - (coulomb * sign + slope)) * inv_m;
-            if all_saturated {
-                for i in 0..len {
-                    dv[i] = node(net(i), f64::copysign(1.0, v[i]));
-                }
-            } else if all_near {
-                for i in 0..len {
-                    dv[i] = node(net(i), vecmath::tanh_near(v[i] * inv_v_eps));
-                }
-            } else {
-                for i in 0..len {
-                    dv[i] = node(net(i), vecmath::tanh(v[i] * inv_v_eps));
-                }
-            }
+            let node = |i: usize, sign: f64| (net(i) + push - (coulomb * sign + slope)) * inv_m;
+            fill_with_resistance_sign(dv, v, inv_v_eps, node);
         }
     }
 
