@@ -194,7 +194,8 @@ pub fn derivatives(
     };
     // η = η_p^tanh(M_sh/M_ε), exactly η_p or 1/η_p beyond |x| = 20 (where tanh is ±1 in f64).
     let ex = lanes(|l| m_sh[l] / c.efficiency_torque);
-    let saturated = ex.iter().fold(true, |all, &e| all & (e.abs() > 20.0));
+    // The drives' lanes only: the spare one holds no drive (its η, 0 when this holds, is dropped).
+    let saturated = ex[..DRIVES].iter().fold(true, |all, &e| all & (e.abs() > 20.0));
     // A loop, not a closure: the closure was left out of line, so out of the AVX2 build.
     let mut smooth = [0.0; LANES];
     if !saturated {
