@@ -81,12 +81,15 @@ impl StageInputs {
 }
 
 /// A stage's inputs with what the derivative derives from them alone (the chain's per-class
-/// masses and forces), computed once per stage time: two RK4 stages share the midpoint, and the
+/// masses and forces, the drives' stator voltages), computed once per stage time: two RK4 stages share the midpoint, and the
 /// step's last stage is the next one's first.
 #[derive(Debug, Clone, Copy)]
 pub struct Stage<'a> {
     pub inputs: &'a StageInputs,
     chain_classes: chain::ClassConstants,
+    /// The drives' stator voltages (α, β) and conducting axes, as lanes.
+    drive_u: [drive_lanes::V; 2],
+    drive_conducts: [[bool; drive_lanes::LANES]; 2],
 }
 
 /// Instantaneous signals of the plant, computed from a state at a step boundary.
@@ -136,8 +139,17 @@ impl Plant {
     }
 
     /// The stage of `inputs`, for [`Self::stage_derivatives`].
-    pub fn stage<'a>(&self, inputs: &'a StageInputs) -> Stage<'a> {
-        Stage { inputs, chain_classes: self.chain.class_constants(inputs) }
+    pub fn stage<'a>(&self, s: &'a StageInputs) -> Stage<'a> {
+        let (sin_t, cos_t) = s.supply_sin_cos;
+        let u_m = supply::peak_phase_voltage(s.line_voltage_v);
+        let u = |d: usize| supply::space_vector(sin_t, cos_t, u_m, s.phase_scale[d]);
+        let u = [u(0), u(1), u(2)];
+        Stage {
+            inputs: s,
+            chain_classes: self.chain.class_constants(s),
+            drive_u: [drive_lanes::per_drive(|d| u[d][0]), drive_lanes::per_drive(|d| u[d][1])],
+            drive_conducts: [0, 1].map(|axis| drive_lanes::per_drive_flag(|d| s.conducts[d][axis])),
+        }
     }
 
     /// dx/dt at one RK4 stage, and the plant's signals at `x` (which the step end needs: the
@@ -150,8 +162,6 @@ impl Plant {
     #[inline(always)]
     pub fn stage_derivatives(&self, x: &[f64], dx: &mut [f64], stage: &Stage<'_>) -> PlantSignals {
         let s = stage.inputs;
-        let (sin_t, cos_t) = s.supply_sin_cos;
-        let u_m = supply::peak_phase_voltage(s.line_voltage_v);
         let nodes = self.chain.nodes();
         let rest = &x[Self::chain_offset()..];
         let (chain, angles) = rest.split_at(2 * nodes);
@@ -159,11 +169,9 @@ impl Plant {
         let radius = self.sprocket_radii(angles);
         // The three drives as one vector of lanes (src/plant/drive_lanes.rs), the same bits as
         // one drive at a time.
-        let u = |d: usize| supply::space_vector(sin_t, cos_t, u_m, s.phase_scale[d]);
-        let u = [u(0), u(1), u(2)];
         let drive_stage = drive_lanes::DriveStage {
-            u: [drive_lanes::per_drive(|d| u[d][0]), drive_lanes::per_drive(|d| u[d][1])],
-            conducts: [0, 1].map(|axis| drive_lanes::per_drive_flag(|d| s.conducts[d][axis])),
+            u: stage.drive_u,
+            conducts: stage.drive_conducts,
             v_sprocket: drive_lanes::per_drive(|d| v[self.chain.sprocket_node(d)]),
             radius_m: drive_lanes::per_drive(|d| radius[Self::sprocket_of(d)]),
         };
