@@ -3,7 +3,7 @@
 //! it. Both are the same IEEE-754 operations in the same order (no FMA: Rust never contracts
 //! a·b + c), so they give the same bits; only the width of the vectorised loops differs.
 
-use crate::plant::{Plant, PlantSignals, Stage, StageInputs};
+use crate::plant::{Plant, PlantSignals, SignalLanes, Stage, StageInputs};
 
 /// RK4 work vectors, allocated once.
 #[derive(Debug, Clone)]
@@ -67,7 +67,7 @@ impl Lanes {
 /// The plant's derivative, out of line: one copy of its code that the four calls of a step share
 /// (inlined four times, the step's code outgrew the instruction cache).
 #[inline(never)]
-fn derivatives(plant: &Plant, x: &[f64], dx: &mut [f64], s: &Stage<'_>) -> PlantSignals {
+fn derivatives(plant: &Plant, x: &[f64], dx: &mut [f64], s: &Stage<'_>) -> SignalLanes {
     plant.stage_derivatives(x, dx, s)
 }
 
@@ -75,7 +75,7 @@ fn derivatives(plant: &Plant, x: &[f64], dx: &mut [f64], s: &Stage<'_>) -> Plant
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline(never)]
-fn derivatives_avx2(plant: &Plant, x: &[f64], dx: &mut [f64], s: &Stage<'_>) -> PlantSignals {
+fn derivatives_avx2(plant: &Plant, x: &[f64], dx: &mut [f64], s: &Stage<'_>) -> SignalLanes {
     plant.stage_derivatives(x, dx, s)
 }
 
@@ -101,7 +101,7 @@ fn step(
     s: &mut Scratch,
     h: f64,
     st: [&StageInputs; 3],
-    derivatives: impl Fn(&[f64], &mut [f64], &Stage<'_>) -> PlantSignals,
+    derivatives: impl Fn(&[f64], &mut [f64], &Stage<'_>) -> SignalLanes,
 ) -> Option<PlantSignals> {
     let (mid, end) = (plant.stage(st[1]), plant.stage(st[2]));
     let [k1, k2, k3, k4] = &mut s.k;
@@ -129,5 +129,5 @@ fn step(
         return None;
     }
     std::mem::swap(x, tmp);
-    Some(derivatives(x, k1, &end))
+    Some(derivatives(x, k1, &end).signals())
 }

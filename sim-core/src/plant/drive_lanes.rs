@@ -8,7 +8,7 @@
 //! builds.
 
 use super::drivetrain::DrivetrainModel;
-use super::motor::{MotorCurrents, MotorModel};
+use super::motor::MotorModel;
 use super::{DRIVES, FILL, STATES_PER_DRIVE, TWIST, W_M, W_T};
 use crate::vecmath;
 
@@ -91,10 +91,11 @@ pub struct DriveRates {
     pub chain_force_n: V,
 }
 
+#[cfg(test)]
 impl DriveRates {
     /// Drive d's motor currents and torque.
-    pub fn motor(&self, d: usize) -> MotorCurrents {
-        MotorCurrents {
+    pub fn motor(&self, d: usize) -> super::motor::MotorCurrents {
+        super::motor::MotorCurrents {
             stator_alpha_a: self.stator_alpha_a[d],
             stator_beta_a: self.stator_beta_a[d],
             torque_nm: self.motor_torque_nm[d],

@@ -102,6 +102,31 @@ pub struct PlantSignals {
     pub sprocket_torque_nm: [f64; DRIVES],
 }
 
+/// [`PlantSignals`] as the derivative leaves them, one vector of lanes per signal: five vector
+/// stores per derivative, turned into per-drive values only where a step ends.
+#[derive(Debug, Clone, Copy)]
+pub struct SignalLanes {
+    stator_alpha_a: drive_lanes::V,
+    stator_beta_a: drive_lanes::V,
+    torque_nm: drive_lanes::V,
+    shaft_torque_nm: drive_lanes::V,
+    sprocket_torque_nm: drive_lanes::V,
+}
+
+impl SignalLanes {
+    pub fn signals(&self) -> PlantSignals {
+        PlantSignals {
+            motor: std::array::from_fn(|d| MotorCurrents {
+                stator_alpha_a: self.stator_alpha_a[d],
+                stator_beta_a: self.stator_beta_a[d],
+                torque_nm: self.torque_nm[d],
+            }),
+            shaft_torque_nm: std::array::from_fn(|d| self.shaft_torque_nm[d]),
+            sprocket_torque_nm: std::array::from_fn(|d| self.sprocket_torque_nm[d]),
+        }
+    }
+}
+
 /// Constants of the whole plant.
 #[derive(Debug, Clone)]
 pub struct Plant {
@@ -155,12 +180,12 @@ impl Plant {
     /// dx/dt at one RK4 stage, and the plant's signals at `x` (which the step end needs: the
     /// derivative at a step's end is the next step's first stage, so they come for free).
     pub fn derivatives(&self, x: &[f64], dx: &mut [f64], s: &StageInputs) -> PlantSignals {
-        self.stage_derivatives(x, dx, &self.stage(s))
+        self.stage_derivatives(x, dx, &self.stage(s)).signals()
     }
 
     /// [`Self::derivatives`] at a prepared stage.
     #[inline(always)]
-    pub fn stage_derivatives(&self, x: &[f64], dx: &mut [f64], stage: &Stage<'_>) -> PlantSignals {
+    pub fn stage_derivatives(&self, x: &[f64], dx: &mut [f64], stage: &Stage<'_>) -> SignalLanes {
         let s = stage.inputs;
         let nodes = self.chain.nodes();
         let rest = &x[Self::chain_offset()..];
@@ -177,13 +202,16 @@ impl Plant {
         };
         let rates =
             drive_lanes::derivatives(&self.motor, &self.drivetrain, &drive_lanes::load(x), &drive_stage);
-        let mut out = PlantSignals::default();
+        let mut out = SignalLanes {
+            stator_alpha_a: rates.stator_alpha_a,
+            stator_beta_a: rates.stator_beta_a,
+            torque_nm: rates.motor_torque_nm,
+            shaft_torque_nm: rates.shaft_torque_nm,
+            sprocket_torque_nm: rates.sprocket_torque_nm,
+        };
         let mut chain_force = rates.chain_force_n;
         drive_lanes::scatter(&rates.d_state, dx);
         for d in 0..DRIVES {
-            out.motor[d] = rates.motor(d);
-            out.shaft_torque_nm[d] = rates.shaft_torque_nm[d];
-            out.sprocket_torque_nm[d] = rates.sprocket_torque_nm[d];
             if s.gear_wear[d] != 0.0 {
                 // Gear wear (GW): the output mesh's ripple on the torque into the sprocket.
                 let k = self.gear_mesh.torque_scale(s.gear_wear[d], angles[Self::sprocket_of(d)]);
