@@ -30,7 +30,7 @@ pub const TWIST: usize = 8;
 pub const FILL: usize = 9;
 
 /// Where state k of drive d sits in the state vector: the drives interleave, state by state
-/// (k·3 + d), so that the three drives' state k are one contiguous run that the derivative loads
+/// (3k + d), so that the three drives' state k are one contiguous run that the derivative loads
 /// as one vector of lanes (src/plant/drive_lanes.rs), with no gather or scatter.
 pub const fn drive_state(d: usize, k: usize) -> usize {
     k * DRIVES + d
@@ -81,8 +81,8 @@ impl StageInputs {
 }
 
 /// A stage's inputs with what the derivative derives from them alone (the chain's per-class
-/// masses and forces, the drives' stator voltages), computed once per stage time: two RK4 stages share the midpoint, and the
-/// step's last stage is the next one's first.
+/// masses and forces, the drives' stator voltages), computed once per stage time: two RK4
+/// stages share the midpoint, and the step's last stage is the next one's first.
 #[derive(Debug, Clone, Copy)]
 pub struct Stage<'a> {
     pub inputs: &'a StageInputs,
@@ -114,6 +114,7 @@ pub struct SignalLanes {
 }
 
 impl SignalLanes {
+    /// The signals per drive.
     pub fn signals(&self) -> PlantSignals {
         PlantSignals {
             motor: std::array::from_fn(|d| MotorCurrents {
