@@ -46,11 +46,6 @@ fn prefix(tag: &str) -> String {
 
 /// Cleans the stale resources of the dead nodes under `prefix` (every process of the test is
 /// gone by then): creating a node does, in iceoryx2's default configuration.
-fn cleanup_prefix(prefix: &str) {
-    let config = services::config_with(Some(prefix), None).unwrap();
-    drop(Bus::open_unchecked_in("cleanup", config));
-}
-
 /// Cleans up after a test, also when it fails; `files`: also delete every file left under the
 /// prefix: what a process killed in its first milliseconds leaves, which no iceoryx2 cleanup
 /// removes (a half-made service; a node without details, which iceoryx2 lists as `Undefined`).
@@ -61,10 +56,7 @@ struct Teardown {
 
 impl Drop for Teardown {
     fn drop(&mut self) {
-        cleanup_prefix(&self.prefix);
-        if !self.files {
-            remove_node_counter(&self.prefix);
-        }
+        cleanup_test_prefix(&self.prefix);
         if self.files {
             let ours = |e: &std::fs::DirEntry| e.file_name().to_string_lossy().starts_with(&self.prefix);
             for dir in ["/dev/shm", "/tmp/iceoryx2/services", "/tmp/iceoryx2/nodes"] {

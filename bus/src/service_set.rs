@@ -175,6 +175,6 @@ mod tests {
         drop(bus);
         drop(_set);
         drop(node);
-        services::remove_test_node_counter(&prefix);
+        services::remove_node_counter(&prefix);
     }
 }

@@ -234,10 +234,10 @@ pub fn scan_nodes(config: &iceoryx2::config::Config, instance: &str) -> Result<(
     Ok((alive, cleaned))
 }
 
-/// Removes the `…global_mgmt` segment (iceoryx2's node counter) of a unit test's own prefix: it
-/// outlives every node of the prefix, and nothing uses the prefix again.
-#[cfg(test)]
-pub(crate) fn remove_test_node_counter(prefix: &str) {
+/// Removes the `…global_mgmt` segment (iceoryx2's node counter) of `prefix` from /dev/shm. It
+/// outlives every node of the prefix, so this is for a prefix no process will use again: a
+/// test's own, once its processes have ended.
+pub fn remove_node_counter(prefix: &str) {
     for e in std::fs::read_dir("/dev/shm").into_iter().flatten().flatten() {
         let name = e.file_name().to_string_lossy().into_owned();
         if name.starts_with(prefix) && name.ends_with(".global_mgmt") {

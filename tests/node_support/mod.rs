@@ -16,15 +16,13 @@ pub const PATIENCE: Duration = Duration::from_secs(120);
 
 static COUNTER: AtomicU32 = AtomicU32::new(0);
 
-/// Removes the `…global_mgmt` segment of a test's own iceoryx2 prefix from /dev/shm: iceoryx2's
-/// node counter, which outlives every node of the prefix (nothing uses the prefix again).
-pub fn remove_node_counter(prefix: &str) {
-    for e in std::fs::read_dir("/dev/shm").into_iter().flatten().flatten() {
-        let name = e.file_name().to_string_lossy().into_owned();
-        if name.starts_with(prefix) && name.ends_with(".global_mgmt") {
-            let _ = std::fs::remove_file(e.path());
-        }
+/// Cleans up a test's own iceoryx2 prefix once its processes have ended: opening a bus there
+/// removes what dead nodes left, then the prefix's node counter goes, which outlives them all.
+pub fn cleanup_test_prefix(prefix: &str) {
+    if let Ok(config) = bus::services::config_with(Some(prefix), None) {
+        drop(bus::client::Bus::open_unchecked_in("cleanup", config));
     }
+    bus::services::remove_node_counter(prefix);
 }
 
 /// A fresh instance name per test and process.

@@ -4,8 +4,7 @@
 
 #![allow(dead_code)]
 
-use crate::node_support::{ChildProc, bin, remove_node_counter};
-use bus::client::Bus;
+use crate::node_support::{ChildProc, bin, cleanup_test_prefix};
 use bus::services;
 use std::path::PathBuf;
 
@@ -50,9 +49,6 @@ impl Scratch {
 impl Drop for Scratch {
     fn drop(&mut self) {
         let _ = std::fs::remove_dir_all(&self.report);
-        if let Ok(config) = services::config_with(Some(&self.prefix), None) {
-            drop(Bus::open_unchecked_in("cleanup", config));
-        }
-        remove_node_counter(&self.prefix);
+        cleanup_test_prefix(&self.prefix);
     }
 }

@@ -83,6 +83,6 @@ mod tests {
         drop(detector);
         drop(sub);
         drop(bus);
-        crate::services::remove_test_node_counter(&prefix);
+        crate::services::remove_node_counter(&prefix);
     }
 }
