@@ -7,29 +7,31 @@
 
 /// Channels in one call: the six transducers padded to a whole number of vectors.
 pub const WIDTH: usize = 8;
-type Lanes = [f64; WIDTH];
+type Channels = [f64; WIDTH];
+
+use crate::integrator::Lanes;
 
 /// √(−2 ln u1)·cos(2π u2) lane by lane, each lane the bits of
 /// `libm::sqrt(-2.0 * libm::log(u1)) * libm::cos(2.0 * PI * u2)`. Built twice, as the
-/// integrator is: for the baseline and with AVX2 where the CPU has it, the same operations (no
-/// FMA) in both, so the same bits.
-pub fn standard_normals(u1: &Lanes, u2: &Lanes) -> Lanes {
-    #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has just reported AVX2.
-        return unsafe { standard_normals_avx2(u1, u2) };
+/// integrator's substep is, and chosen by the same [`Lanes`]: the same operations (no FMA) in
+/// both builds, so the same bits.
+pub fn standard_normals(lanes: Lanes, u1: &Channels, u2: &Channels) -> Channels {
+    match lanes {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `Avx2` is only made by `Lanes::detect`, after the CPU reported AVX2.
+        Lanes::Avx2 => unsafe { standard_normals_avx2(u1, u2) },
+        _ => normals(u1, u2),
     }
-    normals(u1, u2)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn standard_normals_avx2(u1: &Lanes, u2: &Lanes) -> Lanes {
+fn standard_normals_avx2(u1: &Channels, u2: &Channels) -> Channels {
     normals(u1, u2)
 }
 
 #[inline(always)]
-fn normals(u1: &Lanes, u2: &Lanes) -> Lanes {
+fn normals(u1: &Channels, u2: &Channels) -> Channels {
     let radius = log(u1).map(|l| (-2.0 * l).sqrt());
     let angle = u2.map(|u| 2.0 * std::f64::consts::PI * u);
     let cos = cos(&angle);
@@ -66,7 +68,7 @@ const LG7: f64 = f64::from_bits(0x3fc2_f112_df3e_5244); // 1.479819860511658591e
 
 /// `libm::log` of each lane.
 #[inline(always)]
-pub fn log(x: &Lanes) -> Lanes {
+pub fn log(x: &Channels) -> Channels {
     let mut out = [0.0; WIDTH];
     let mut other_path = [false; WIDTH];
     for l in 0..WIDTH {
@@ -115,10 +117,10 @@ const S4: f64 = f64::from_bits(0x3ec7_1de3_57b1_fe7d); // 2.75573137070700676789
 const S5: f64 = f64::from_bits(0xbe5a_e5e6_8a2b_9ceb); // -2.50507602534068634195e-08
 const S6: f64 = f64::from_bits(0x3de5_d93a_5acf_d57c); // 1.58969099521155010221e-10
 
-/// `libm::cos` of each lane. Lanes in [0, 9π/4] (the transducers' 2π·u2 is in [0, 2π)) take
+/// `libm::cos` of each lane. Channels in [0, 9π/4] (the transducers' 2π·u2 is in [0, 2π)) take
 /// the port; any other goes to libm.
 #[inline(always)]
-pub fn cos(x: &Lanes) -> Lanes {
+pub fn cos(x: &Channels) -> Channels {
     let mut out = [0.0; WIDTH];
     let mut other_path = [false; WIDTH];
     for l in 0..WIDTH {
@@ -177,14 +179,14 @@ mod tests {
         ((next() + 1) as f64 * SCALE, next() as f64 * SCALE)
     }
 
-    fn check_log(x: &Lanes) {
+    fn check_log(x: &Channels) {
         let got = log(x);
         for l in 0..WIDTH {
             assert_eq!(got[l].to_bits(), libm::log(x[l]).to_bits(), "log({:e})", x[l]);
         }
     }
 
-    fn check_cos(x: &Lanes) {
+    fn check_cos(x: &Channels) {
         let got = cos(x);
         for l in 0..WIDTH {
             assert_eq!(got[l].to_bits(), libm::cos(x[l]).to_bits(), "cos({:e})", x[l]);
@@ -241,8 +243,8 @@ mod tests {
             for l in 0..WIDTH {
                 (u1[l], u2[l]) = uniforms(&mut seed);
             }
-            // The build this CPU dispatches to (AVX2 here, where it has it) and the baseline.
-            let (z, baseline) = (standard_normals(&u1, &u2), normals(&u1, &u2));
+            // The widest build this CPU has, and the baseline.
+            let (z, baseline) = (standard_normals(Lanes::detect(), &u1, &u2), normals(&u1, &u2));
             for l in 0..WIDTH {
                 let want =
                     libm::sqrt(-2.0 * libm::log(u1[l])) * libm::cos(2.0 * std::f64::consts::PI * u2[l]);

@@ -1,5 +1,6 @@
-//! The RK4 substep's two builds (baseline SSE2 and AVX2, docs/performance.md) give the same bits:
-//! every output of every tick and the final plant state, healthy and faulty, linear and slack.
+//! The two builds (baseline SSE2 and AVX2, docs/performance.md) of the RK4 substep and of the
+//! transducers' normal draws give the same bits: every output of every tick (the measured,
+//! noisy channels among them) and the final plant state, healthy and faulty, linear and slack.
 
 mod common;
 
