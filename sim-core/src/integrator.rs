@@ -103,7 +103,8 @@ fn step(
     st: [&StageInputs; 3],
     derivatives: impl Fn(&[f64], &mut [f64], &Stage<'_>) -> SignalLanes,
 ) -> Option<PlantSignals> {
-    let (mid, end) = (plant.stage(st[1]), plant.stage(st[2]));
+    let end = plant.stage(st[2]);
+    let mid = plant.stage_near(st[1], Some(&end));
     let [k1, k2, k3, k4] = &mut s.k;
     let tmp = &mut s.tmp;
     // Zipped slices, so that the combinations need no bounds checks and vectorise.
@@ -119,13 +120,17 @@ fn step(
     euler(tmp, x, k3, h);
     derivatives(tmp, k4, &end);
     let sixth = h / 6.0;
-    // The finite check in the same pass; an `&`, not `&&`: no early exit, so it vectorises.
-    let mut finite = true;
+    // The finite check in the same pass, on the bits: a value is not finite when its exponent
+    // field is all ones, and adding one to that field then carries into the sign bit. An OR of
+    // those sums, with no early exit, vectorises as three integer operations per vector.
+    const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
+    const EXPONENT_ONE: u64 = 0x0010_0000_0000_0000;
+    let mut carries = 0u64;
     for (((((n, &x), &a), &b), &c), &d) in tmp.iter_mut().zip(&**x).zip(&*k1).zip(&*k2).zip(&*k3).zip(&*k4) {
         *n = x + sixth * (a + 2.0 * b + 2.0 * c + d);
-        finite &= n.is_finite();
+        carries |= (n.to_bits() & EXPONENT).wrapping_add(EXPONENT_ONE);
     }
-    if !finite {
+    if carries >> 63 != 0 {
         return None;
     }
     std::mem::swap(x, tmp);

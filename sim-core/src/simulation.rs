@@ -192,6 +192,7 @@ impl Simulation {
     }
 
     /// Stage inputs at absolute time `t_ns` with the given conduction.
+    #[inline(always)]
     fn stage_at(&self, t_ns: u64, conducts: [[bool; 2]; DRIVES]) -> StageInputs {
         let f = &self.state.faults;
         let mut phase_scale = [[1.0; 3]; DRIVES];
@@ -278,6 +279,26 @@ impl Simulation {
 
     /// Steps one control tick: latch `inputs.commands`, integrate, evaluate the switchgear, sample.
     pub fn step(&mut self, inputs: &Inputs<'_>) -> &Outputs {
+        match self.lanes {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `Lanes::Avx2` is only made after the CPU reported AVX2.
+            Lanes::Avx2 => unsafe { self.step_avx2(inputs) },
+            _ => self.control_tick(inputs),
+        }
+        &self.outputs
+    }
+
+    /// [`Self::control_tick`] built with AVX2: the bookkeeping around the substeps (stage inputs,
+    /// protections, outputs) is then encoded with three-operand VEX instructions too. No FMA,
+    /// so the same bits as the baseline build.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn step_avx2(&mut self, inputs: &Inputs<'_>) {
+        self.control_tick(inputs)
+    }
+
+    #[inline(always)]
+    fn control_tick(&mut self, inputs: &Inputs<'_>) {
         self.outputs.verdict_count = 0;
         if !inputs.commands.is_empty() {
             self.next_stage = None;
@@ -306,10 +327,10 @@ impl Simulation {
         self.state.tick += 1;
         self.update_run_state();
         self.fill_outputs();
-        &self.outputs
     }
 
     /// One RK4 substep from `t_ns`, then protections and sampling at its end.
+    #[inline(always)]
     fn substep(&mut self, t_ns: u64) {
         let (drive_on, axes) = self.conduction(t_ns);
         self.state.contacts_closed = self.contacts(t_ns);
@@ -331,13 +352,23 @@ impl Simulation {
             }
         }
         let h = self.h_ns as f64 * 1.0e-9;
-        let s1 = match self.next_stage.take() {
-            Some(s) => StageInputs { conducts: axes, ..s },
-            None => self.stage_at(t_ns, axes),
+        // Whether `k[0]` holds the derivative at s1 already. `next_stage` and `first_stage` are
+        // the same last stage when both are kept, so then only the conduction can differ.
+        let (s1, k1_current) = match self.next_stage.take() {
+            Some(s) => {
+                debug_assert!(self.scratch.first_stage.as_ref().is_none_or(|f| f.same_bits(&s)));
+                (
+                    StageInputs { conducts: axes, ..s },
+                    self.scratch.first_stage.is_some() && s.conducts == axes,
+                )
+            }
+            None => {
+                let s1 = self.stage_at(t_ns, axes);
+                (s1, self.scratch.first_stage.as_ref().is_some_and(|s| s.same_bits(&s1)))
+            }
         };
         let s2 = self.stage_at(t_ns + self.h_ns / 2, axes);
         let s3 = self.stage_at(t_ns + self.h_ns, axes);
-        let k1_current = self.scratch.first_stage.as_ref().is_some_and(|s| s.same_bits(&s1));
         if !k1_current {
             self.plant.derivatives(&self.state.x, &mut self.scratch.k[0], &s1);
         }
@@ -373,6 +404,7 @@ impl Simulation {
     }
 
     /// RMS windows, protection relays and the breaker after a substep.
+    #[inline(always)]
     fn protect(&mut self, h: f64, drive_on: [bool; DRIVES], stage: &StageInputs) {
         let tick = self.state.tick;
         for d in 0..DRIVES {
@@ -417,6 +449,7 @@ impl Simulation {
     }
 
     /// The true values the transducers see, in channel order.
+    #[inline(always)]
     fn truth(&self) -> [f64; CHANNELS] {
         let s = &self.signals;
         let head = Plant::chain_offset() + self.plant.chain.head_node();
@@ -431,6 +464,7 @@ impl Simulation {
         ]
     }
 
+    #[inline(always)]
     fn update_run_state(&mut self) {
         let now = self.now_ns();
         let (drive_on, _) = self.conduction(now);
@@ -463,6 +497,7 @@ impl Simulation {
         self.state.run_state = self.state.run_state.next(&inputs);
     }
 
+    #[inline(always)]
     fn fill_outputs(&mut self) {
         let now = self.now_ns();
         let (drive_on, _) = self.conduction(now);

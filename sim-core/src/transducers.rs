@@ -110,6 +110,36 @@ impl Transducers {
         faults: &[ChannelFault; CHANNELS],
         t_ns: u64,
     ) {
+        match self.lanes {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `Lanes::Avx2` is only made after the CPU reported AVX2.
+            Lanes::Avx2 => unsafe { self.sample_avx2(x, sigma_multiplier, faults, t_ns) },
+            _ => self.sample_with(x, sigma_multiplier, faults, t_ns),
+        }
+    }
+
+    /// [`Self::sample_with`] built with AVX2 (the rounding to a step is then an instruction
+    /// sequence, not a call); no FMA, so the same bits.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn sample_avx2(
+        &mut self,
+        x: &[f64; CHANNELS],
+        sigma_multiplier: &[f64; CHANNELS],
+        faults: &[ChannelFault; CHANNELS],
+        t_ns: u64,
+    ) {
+        self.sample_with(x, sigma_multiplier, faults, t_ns)
+    }
+
+    #[inline(always)]
+    fn sample_with(
+        &mut self,
+        x: &[f64; CHANNELS],
+        sigma_multiplier: &[f64; CHANNELS],
+        faults: &[ChannelFault; CHANNELS],
+        t_ns: u64,
+    ) {
         // One draw per channel and instant, even with noise off: every stream's position stays
         // the same. The six normals are formed together (src/box_muller.rs), libm's bits.
         let (mut u1, mut u2) = ([1.0; box_muller::WIDTH], [0.0; box_muller::WIDTH]);
@@ -177,6 +207,7 @@ impl Clone for Transducers {
 }
 
 /// Box–Muller's uniforms u1 ∈ (0, 1], u2 ∈ [0, 1), for z = √(−2 ln u1)·cos(2π u2).
+#[inline(always)]
 fn uniform_pair(rng: &mut ChaCha8Rng) -> (f64, f64) {
     const SCALE: f64 = 1.0 / (1u64 << 53) as f64;
     let u1 = ((rng.next_u64() >> 11) + 1) as f64 * SCALE;

@@ -26,6 +26,9 @@ pub struct ChainModel {
     c: f64,
     d: f64,
     inv_v_eps: f64,
+    /// 20·v_ε: above this speed a node's tanh(v/v_ε) is exactly ±1 (it is from |v/v_ε| > 19.1
+    /// in f64), so comparing |v| with it needs no product.
+    running_speed: f64,
     /// Whether b, c or d is non-zero (otherwise the resistance polynomial is the constant a).
     polynomial: bool,
     gravity: f64,
@@ -88,12 +91,17 @@ fn net_spring_forces<const SLACK: bool>(v: &[f64], f: &[f64], dv: &mut [f64], cd
 /// creeping, every node's tanh is its polynomial near 0 (no exp, no division); in between, the
 /// branch-free tanh. The loops vectorise.
 #[inline(always)]
-fn fill_with_resistance_sign(dv: &mut [f64], v: &[f64], inv_v_eps: f64, node: impl Fn(usize, f64) -> f64) {
+fn fill_with_resistance_sign(
+    dv: &mut [f64],
+    v: &[f64],
+    (inv_v_eps, running_speed): (f64, f64),
+    node: impl Fn(usize, f64) -> f64,
+) {
     let len = dv.len();
     let v = &v[..len];
     let mut saturated = true;
     for i in 0..len {
-        saturated &= (v[i] * inv_v_eps).abs() > 20.0;
+        saturated &= v[i].abs() > running_speed;
         dv[i] = node(i, f64::copysign(1.0, v[i]));
     }
     if saturated {
@@ -145,6 +153,7 @@ impl ChainModel {
             c: p.resistance.friction_c_s2_per_m2,
             d: p.resistance.friction_d_s3_per_m3,
             inv_v_eps: 1.0 / p.resistance.smoothing_speed_m_s,
+            running_speed: 20.0 * p.resistance.smoothing_speed_m_s,
             polynomial: p.resistance.friction_b_s_per_m != 0.0
                 || p.resistance.friction_c_s2_per_m2 != 0.0
                 || p.resistance.friction_d_s3_per_m3 != 0.0,
@@ -441,12 +450,12 @@ impl ChainModel {
                 let w = g_mf_cos * poly * sign + slope;
                 (net(i) + push - w) * inv_m
             };
-            fill_with_resistance_sign(dv, v, inv_v_eps, node);
+            fill_with_resistance_sign(dv, v, (inv_v_eps, self.running_speed), node);
         } else {
             // b = c = d = 0: the polynomial is a to the bit, so W = (g·m_f·cos γ·a)·sgn + slope.
             let coulomb = cc.coulomb[class];
             let node = |i: usize, sign: f64| (net(i) + push - (coulomb * sign + slope)) * inv_m;
-            fill_with_resistance_sign(dv, v, inv_v_eps, node);
+            fill_with_resistance_sign(dv, v, (inv_v_eps, self.running_speed), node);
         }
     }
 

@@ -73,8 +73,29 @@ pub fn scatter(d: &[V; STATES_PER_DRIVE], dx: &mut [f64]) {
 pub struct DriveStage {
     pub u: [V; 2],
     pub conducts: [[bool; LANES]; 2],
+    /// Per axis, whether all lanes of `conducts` agree, decided once per stage.
+    pub conduction: [Conduction; 2],
     pub v_sprocket: V,
     pub radius_m: V,
+}
+
+/// How the lanes of one axis conduct. When every drive or none does (running, at rest), the
+/// values that the selects between the two cases would all drop are not computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Conduction {
+    None,
+    All,
+    Mixed,
+}
+
+impl Conduction {
+    pub fn of(on: &[bool; LANES]) -> Self {
+        match on {
+            [false, false, false, false] => Self::None,
+            [true, true, true, true] => Self::All,
+            _ => Self::Mixed,
+        }
+    }
 }
 
 /// The three drives' derivatives and signals, as lanes.
@@ -123,14 +144,12 @@ fn motors(
         let ri = &c.rotor_inv;
         let row = |r: &[f64; 3]| lanes(|l| r[0] * f[0][l] + r[1] * f[1][l] + r[2] * f[2][l]);
         let open = |r: &[f64; 2]| lanes(|l| r[0] * f[1][l] + r[1] * f[2][l]);
-        // When every drive or none conducts on this axis (running, at rest), the values that
-        // the selects below would all drop are not computed.
-        if on == [false; LANES] {
+        if s.conduction[axis] == Conduction::None {
             (i_s[axis], ir[axis]) = ([0.0; LANES], [open(&ri[0]), open(&ri[1])]);
             continue;
         }
         let (is_on, ir0_on, ir1_on) = (row(&g[0]), row(&g[1]), row(&g[2]));
-        if on == [true; LANES] {
+        if s.conduction[axis] == Conduction::All {
             (i_s[axis], ir[axis]) = (is_on, [ir0_on, ir1_on]);
             continue;
         }
@@ -151,12 +170,12 @@ fn motors(
         let on = s.conducts[axis];
         let (d1, d2) = (d[o + 1], d[o + 2]);
         let open = || lanes(|l| c.open_stator_row[0] * d1[l] + c.open_stator_row[1] * d2[l]);
-        if on == [false; LANES] {
+        if s.conduction[axis] == Conduction::None {
             d[o] = open();
             continue;
         }
         let driven = lanes(|l| s.u[axis][l] - c.stator_r * i_s[axis][l]);
-        d[o] = if on == [true; LANES] {
+        d[o] = if s.conduction[axis] == Conduction::All {
             driven
         } else {
             let open = open();
@@ -259,9 +278,11 @@ mod tests {
                 std::array::from_fn(|d| [(case >> d) & 1 == 0, (case >> (d + 3)) & 1 == 0]);
             let u: [[f64; 2]; DRIVES] = std::array::from_fn(|_| [next(400.0), next(400.0)]);
             let (v_b, r) = ([next(2.0); DRIVES], [0.3 + next(0.01); DRIVES]);
+            let on = [0, 1].map(|axis| per_drive_flag(|d| conducts[d][axis]));
             let stage = DriveStage {
                 u: [per_drive(|d| u[d][0]), per_drive(|d| u[d][1])],
-                conducts: [0, 1].map(|axis| per_drive_flag(|d| conducts[d][axis])),
+                conducts: on,
+                conduction: on.map(|on| Conduction::of(&on)),
                 v_sprocket: per_drive(|d| v_b[d]),
                 radius_m: per_drive(|d| r[d]),
             };

@@ -61,6 +61,15 @@ pub struct StageInputs {
 }
 
 impl StageInputs {
+    /// Whether the inputs of the chain's class constants (the load, the lower tendon's friction,
+    /// the material) are the same to the bit in `other`.
+    pub fn same_loading(&self, other: &Self) -> bool {
+        let f = |a: f64, b: f64| a.to_bits() == b.to_bits();
+        f(self.k_z, other.k_z)
+            && f(self.friction_lower, other.friction_lower)
+            && f(self.material_kg_per_m, other.material_kg_per_m)
+    }
+
     /// Whether `other` is the same to the bit, field by field (every field: one added to the
     /// struct must be added here) (so a derivative evaluated with it is reusable;
     /// `==` would take 0.0 for −0.0).
@@ -90,6 +99,9 @@ pub struct Stage<'a> {
     /// The drives' stator voltages (α, β) and conducting axes, as lanes.
     drive_u: [drive_lanes::V; 2],
     drive_conducts: [[bool; drive_lanes::LANES]; 2],
+    drive_conduction: [drive_lanes::Conduction; 2],
+    /// Whether gear wear (GW) acts on any drive.
+    gear_wear: bool,
 }
 
 /// Instantaneous signals of the plant, computed from a state at a step boundary.
@@ -166,15 +178,32 @@ impl Plant {
 
     /// The stage of `inputs`, for [`Self::stage_derivatives`].
     pub fn stage<'a>(&self, s: &'a StageInputs) -> Stage<'a> {
+        self.stage_near(s, None)
+    }
+
+    /// [`Self::stage`], reusing the chain's class constants of `near` (another stage of the same
+    /// step) when its loading is the same to the bit: the load changes only while it ramps.
+    pub fn stage_near<'a>(&self, s: &'a StageInputs, near: Option<&Stage<'_>>) -> Stage<'a> {
         let (sin_t, cos_t) = s.supply_sin_cos;
         let u_m = supply::peak_phase_voltage(s.line_voltage_v);
         let u = |d: usize| supply::space_vector(sin_t, cos_t, u_m, s.phase_scale[d]);
-        let u = [u(0), u(1), u(2)];
+        // Drives with the same phase scales (all of them, without a sag) share one space vector.
+        let u0 = u(0);
+        let same_scale =
+            |d: usize| (0..3).all(|p| s.phase_scale[d][p].to_bits() == s.phase_scale[0][p].to_bits());
+        let u = [u0, if same_scale(1) { u0 } else { u(1) }, if same_scale(2) { u0 } else { u(2) }];
+        let drive_conducts = [0, 1].map(|axis| drive_lanes::per_drive_flag(|d| s.conducts[d][axis]));
+        let chain_classes = match near {
+            Some(n) if n.inputs.same_loading(s) => n.chain_classes,
+            _ => self.chain.class_constants(s),
+        };
         Stage {
             inputs: s,
-            chain_classes: self.chain.class_constants(s),
+            chain_classes,
             drive_u: [drive_lanes::per_drive(|d| u[d][0]), drive_lanes::per_drive(|d| u[d][1])],
-            drive_conducts: [0, 1].map(|axis| drive_lanes::per_drive_flag(|d| s.conducts[d][axis])),
+            drive_conducts,
+            drive_conduction: drive_conducts.map(|on| drive_lanes::Conduction::of(&on)),
+            gear_wear: s.gear_wear.iter().any(|&a| a != 0.0),
         }
     }
 
@@ -198,6 +227,7 @@ impl Plant {
         let drive_stage = drive_lanes::DriveStage {
             u: stage.drive_u,
             conducts: stage.drive_conducts,
+            conduction: stage.drive_conduction,
             v_sprocket: drive_lanes::per_drive(|d| v[self.chain.sprocket_node(d)]),
             radius_m: drive_lanes::per_drive(|d| radius[Self::sprocket_of(d)]),
         };
@@ -212,9 +242,9 @@ impl Plant {
         };
         let mut chain_force = rates.chain_force_n;
         drive_lanes::scatter(&rates.d_state, dx);
-        for d in 0..DRIVES {
-            if s.gear_wear[d] != 0.0 {
-                // Gear wear (GW): the output mesh's ripple on the torque into the sprocket.
+        // Gear wear (GW): the output mesh's ripple on the torque into the sprocket.
+        if stage.gear_wear {
+            for d in (0..DRIVES).filter(|&d| s.gear_wear[d] != 0.0) {
                 let k = self.gear_mesh.torque_scale(s.gear_wear[d], angles[Self::sprocket_of(d)]);
                 out.sprocket_torque_nm[d] *= k;
                 chain_force[d] *= k;
