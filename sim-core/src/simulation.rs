@@ -248,6 +248,7 @@ impl Simulation {
 
     /// Whether each drive's main contactor's contacts are closed: as commanded (control voltage,
     /// contactor, no trip), unless a contactor fault (KW, KO) holds them.
+    #[inline(always)]
     fn contacts(&self, now_ns: u64) -> [bool; DRIVES] {
         let s = &self.state;
         let commanded = std::array::from_fn(|d| {
@@ -263,6 +264,7 @@ impl Simulation {
 
     /// Whether each drive conducts (contacts closed, breaker closed, no e-stop), and per axis
     /// with phase loss.
+    #[inline(always)]
     fn conduction(&self, now_ns: u64) -> ([bool; DRIVES], [[bool; 2]; DRIVES]) {
         let s = &self.state;
         let loss = s.faults.get(FaultKind::PhaseLoss).filter(|f| f.activation.is_active(now_ns));
@@ -373,7 +375,13 @@ impl Simulation {
             self.plant.derivatives(&self.state.x, &mut self.scratch.k[0], &s1);
         }
         // The signals at the step end come with the next step's first stage.
-        match self.lanes.step(&self.plant, &mut self.state.x, &mut self.scratch, h, [&s1, &s2, &s3]) {
+        let step = if k1_current && self.rests(&axes, [&s1, &s2, &s3]) {
+            // x, k[0] and the signals are already the step's (Self::rests).
+            Some(self.signals)
+        } else {
+            self.lanes.step(&self.plant, &mut self.state.x, &mut self.scratch, h, [&s1, &s2, &s3])
+        };
+        match step {
             Some(signals) => self.signals = signals,
             None => {
                 // Quarantine: the last finite state stays (the step left it), reported, never a
@@ -401,6 +409,30 @@ impl Simulation {
             };
             self.transducers.sample_faulty(&truth, &sigma, &channel_faults, t_end);
         }
+    }
+
+    /// Whether the plant rests exactly, so that the RK4 step from it is the identity and is
+    /// skipped: nothing conducts, `k[0]` (the derivative at the first stage, current) is ±0 in
+    /// every element, +0 only where the state is not −0 (so x + c·k[0] is x to the bit, and
+    /// the RK4 sum of four equal zeros keeps their sign), and the later stages
+    /// differ from the first in nothing that the derivative reads when nothing conducts (the
+    /// supply is read only by conducting axes). Then every stage's state is x, every stage's
+    /// derivative +0, and the new state, k[0] and the signals are the ones there are. At rest
+    /// before a start, every state and rate is exactly constant.
+    #[inline(always)]
+    fn rests(&self, axes: &[[bool; 2]; DRIVES], [s1, s2, s3]: [&StageInputs; 3]) -> bool {
+        let unread_differences = |s: &StageInputs| {
+            s.same_loading(s1)
+                && s.chain_faults == s1.chain_faults
+                && (0..DRIVES).all(|d| s.gear_wear[d].to_bits() == s1.gear_wear[d].to_bits())
+        };
+        *axes == [[false; 2]; DRIVES]
+            && unread_differences(s2)
+            && unread_differences(s3)
+            && self.scratch.k[0].iter().zip(&self.state.x).all(|(&k, &x)| {
+                // x + c·(−0) is x for every x, x + c·(+0) for every x but −0.
+                k == 0.0 && (k.is_sign_negative() || x.to_bits() != (-0.0f64).to_bits())
+            })
     }
 
     /// RMS windows, protection relays and the breaker after a substep.

@@ -208,6 +208,7 @@ impl ChainModel {
 
     /// The largest and smallest segment force of a chain state (N), as [`Self::spring_force`]
     /// gives them, in one pass without the loop's index wrap inside.
+    #[inline(always)] // into the tick's AVX2 build
     pub fn spring_force_range(&self, chain: &[f64]) -> (f64, f64) {
         match (self.slack, self.damping == 0.0) {
             (false, false) => self.force_range::<false, false>(chain),
@@ -219,6 +220,7 @@ impl ChainModel {
 
     /// `UNDAMPED`: a segment's force is its state's alone (f + 0·Δv is f for a finite state, as
     /// in the chain's derivative), so the speeds need not be read.
+    #[inline(always)]
     fn force_range<const SLACK: bool, const UNDAMPED: bool>(&self, chain: &[f64]) -> (f64, f64) {
         let m = self.nodes();
         let (v, f) = chain.split_at(m);
