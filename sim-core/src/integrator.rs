@@ -3,7 +3,7 @@
 //! it. Both are the same IEEE-754 operations in the same order (no FMA: Rust never contracts
 //! a·b + c), so they give the same bits; only the width of the vectorised loops differs.
 
-use crate::plant::{Plant, PlantSignals, SignalLanes, Stage, StageInputs};
+use crate::plant::{ClassCache, Plant, PlantSignals, SignalLanes, Stage, StageInputs};
 
 /// RK4 work vectors, allocated once.
 #[derive(Debug, Clone)]
@@ -16,11 +16,18 @@ pub struct Scratch {
     /// step-end evaluation (for the signals) is the next step's first stage when nothing
     /// changed at the boundary.
     pub first_stage: Option<StageInputs>,
+    /// The chain's class constants of the last stage's loading.
+    pub classes: ClassCache,
 }
 
 impl Scratch {
     pub fn new(n: usize) -> Self {
-        Self { k: std::array::from_fn(|_| vec![0.0; n]), tmp: vec![0.0; n], first_stage: None }
+        Self {
+            k: std::array::from_fn(|_| vec![0.0; n]),
+            tmp: vec![0.0; n],
+            first_stage: None,
+            classes: ClassCache::default(),
+        }
     }
 }
 
@@ -103,8 +110,7 @@ fn step(
     st: [&StageInputs; 3],
     derivatives: impl Fn(&[f64], &mut [f64], &Stage<'_>) -> SignalLanes,
 ) -> Option<PlantSignals> {
-    let end = plant.stage(st[2]);
-    let mid = plant.stage_near(st[1], Some(&end));
+    let (mid, end) = (plant.stage_with(st[1], &mut s.classes), plant.stage_with(st[2], &mut s.classes));
     let [k1, k2, k3, k4] = &mut s.k;
     let tmp = &mut s.tmp;
     // Zipped slices, so that the combinations need no bounds checks and vectorise.

@@ -422,7 +422,7 @@ impl Simulation {
     #[inline(always)]
     fn rests(&self, axes: &[[bool; 2]; DRIVES], [s1, s2, s3]: [&StageInputs; 3]) -> bool {
         let unread_differences = |s: &StageInputs| {
-            s.same_loading(s1)
+            s.loading_bits() == s1.loading_bits()
                 && s.chain_faults == s1.chain_faults
                 && (0..DRIVES).all(|d| s.gear_wear[d].to_bits() == s1.gear_wear[d].to_bits())
         };

@@ -142,7 +142,9 @@ impl Transducers {
     ) {
         // One draw per channel and instant, even with noise off: every stream's position stays
         // the same. The six normals are formed together (src/box_muller.rs), libm's bits.
-        let (mut u1, mut u2) = ([1.0; box_muller::WIDTH], [0.0; box_muller::WIDTH]);
+        // The padding lanes' draws are dropped; theirs are values the port computes itself (a
+        // cos(0) would go to libm's scalar call, twice a sample).
+        let (mut u1, mut u2) = ([1.0; box_muller::WIDTH], [0.1; box_muller::WIDTH]);
         for c in 0..CHANNELS {
             (u1[c], u2[c]) = uniform_pair(&mut self.rngs[c]);
         }

@@ -61,13 +61,10 @@ pub struct StageInputs {
 }
 
 impl StageInputs {
-    /// Whether the inputs of the chain's class constants (the load, the lower tendon's friction,
-    /// the material) are the same to the bit in `other`.
-    pub fn same_loading(&self, other: &Self) -> bool {
-        let f = |a: f64, b: f64| a.to_bits() == b.to_bits();
-        f(self.k_z, other.k_z)
-            && f(self.friction_lower, other.friction_lower)
-            && f(self.material_kg_per_m, other.material_kg_per_m)
+    /// The bits of the inputs of the chain's class constants: the load, the lower tendon's
+    /// friction, the material.
+    pub fn loading_bits(&self) -> [u64; 3] {
+        [self.k_z, self.friction_lower, self.material_kg_per_m].map(f64::to_bits)
     }
 
     /// Whether `other` is the same to the bit, field by field (every field: one added to the
@@ -102,6 +99,28 @@ pub struct Stage<'a> {
     drive_conduction: [drive_lanes::Conduction; 2],
     /// Whether gear wear (GW) acts on any drive.
     gear_wear: bool,
+}
+
+/// The chain's class constants at the last loading they were computed for, kept from stage to
+/// stage: they take three divisions, and the loading changes only while the load ramps or a
+/// fault acts.
+#[derive(Debug, Clone, Default)]
+pub struct ClassCache {
+    loading: Option<[u64; 3]>,
+    constants: chain::ClassConstants,
+}
+
+impl ClassCache {
+    /// The class constants at the loading of `s`.
+    #[inline]
+    fn at(&mut self, chain: &ChainModel, s: &StageInputs) -> chain::ClassConstants {
+        let loading = s.loading_bits();
+        if self.loading != Some(loading) {
+            self.constants = chain.class_constants(s);
+            self.loading = Some(loading);
+        }
+        self.constants
+    }
 }
 
 /// Instantaneous signals of the plant, computed from a state at a step boundary.
@@ -178,12 +197,13 @@ impl Plant {
 
     /// The stage of `inputs`, for [`Self::stage_derivatives`].
     pub fn stage<'a>(&self, s: &'a StageInputs) -> Stage<'a> {
-        self.stage_near(s, None)
+        self.stage_with(s, &mut ClassCache::default())
     }
 
-    /// [`Self::stage`], reusing the chain's class constants of `near` (another stage of the same
-    /// step) when its loading is the same to the bit: the load changes only while it ramps.
-    pub fn stage_near<'a>(&self, s: &'a StageInputs, near: Option<&Stage<'_>>) -> Stage<'a> {
+    /// [`Self::stage`], with the chain's class constants from `classes` when its loading is the
+    /// same to the bit (the load changes only while it ramps).
+    #[inline(always)]
+    pub fn stage_with<'a>(&self, s: &'a StageInputs, classes: &mut ClassCache) -> Stage<'a> {
         let (sin_t, cos_t) = s.supply_sin_cos;
         let u_m = supply::peak_phase_voltage(s.line_voltage_v);
         let u = |d: usize| supply::space_vector(sin_t, cos_t, u_m, s.phase_scale[d]);
@@ -193,10 +213,7 @@ impl Plant {
             |d: usize| (0..3).all(|p| s.phase_scale[d][p].to_bits() == s.phase_scale[0][p].to_bits());
         let u = [u0, if same_scale(1) { u0 } else { u(1) }, if same_scale(2) { u0 } else { u(2) }];
         let drive_conducts = [0, 1].map(|axis| drive_lanes::per_drive_flag(|d| s.conducts[d][axis]));
-        let chain_classes = match near {
-            Some(n) if n.inputs.same_loading(s) => n.chain_classes,
-            _ => self.chain.class_constants(s),
-        };
+        let chain_classes = classes.at(&self.chain, s);
         Stage {
             inputs: s,
             chain_classes,
