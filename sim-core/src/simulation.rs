@@ -54,6 +54,9 @@ pub struct Simulation {
     next_stage: Option<StageInputs>,
     /// Which classes of fault the table holds, for the checks each substep skips without them.
     fault_classes: FaultClasses,
+    /// The stage inputs with an empty fault table (at t = 0): their fields that do not depend
+    /// on the time, for [`Self::stage_at`].
+    healthy_stage: StageInputs,
     v_ref: f64,
     /// Each window's RMS (`state.rms`, drive-major) as of its last sample: derived from the
     /// windows, kept so that the transducers and outputs need no square root of their own.
@@ -123,10 +126,18 @@ impl Simulation {
             substeps_per_sample: sample_ns / h_ns,
             next_stage: None,
             fault_classes: FaultClasses::of(&state.faults),
+            healthy_stage: StageInputs::default(),
             v_ref: params.reference_speed_m_s(),
             rms_a: std::array::from_fn(|w| state.rms[w].rms()),
             state,
             params,
+        };
+        sim.healthy_stage = {
+            let faults = std::mem::take(&mut sim.state.faults);
+            let classes = std::mem::replace(&mut sim.fault_classes, FaultClasses::default());
+            let healthy = sim.faulty_stage_at(0, [[false; 2]; DRIVES]);
+            (sim.state.faults, sim.fault_classes) = (faults, classes);
+            healthy
         };
         let st = sim.stage_at(sim.now_ns(), sim.state.conducted);
         sim.signals = sim.plant.derivatives(&sim.state.x, &mut sim.scratch.k[0], &st);
@@ -194,6 +205,22 @@ impl Simulation {
     /// Stage inputs at absolute time `t_ns` with the given conduction.
     #[inline(always)]
     fn stage_at(&self, t_ns: u64, conducts: [[bool; 2]; DRIVES]) -> StageInputs {
+        if !self.fault_classes.any {
+            // No fault: only the supply angle and the load depend on the time. The rest is what
+            // the general path gives with an empty table, kept from it (`healthy_stage`).
+            return StageInputs {
+                supply_sin_cos: self.supply_table.at(t_ns),
+                conducts,
+                k_z: self.state.load.value(t_ns),
+                ..self.healthy_stage
+            };
+        }
+        self.faulty_stage_at(t_ns, conducts)
+    }
+
+    /// [`Self::stage_at`] with the fault table read.
+    #[inline(always)]
+    fn faulty_stage_at(&self, t_ns: u64, conducts: [[bool; 2]; DRIVES]) -> StageInputs {
         let f = &self.state.faults;
         let mut phase_scale = [[1.0; 3]; DRIVES];
         if let Some(sag) = f.get(FaultKind::PhaseSag) {
@@ -783,6 +810,8 @@ impl Simulation {
 /// per tick, and a substep without a fault of a class skips its checks.
 #[derive(Debug, Clone, Copy, Default)]
 struct FaultClasses {
+    /// Whether the table holds any fault.
+    any: bool,
     chain: bool,
     contactor: bool,
     transducer: bool,
@@ -793,6 +822,7 @@ impl FaultClasses {
         use FaultKind::*;
         let holds = |kinds: &[FaultKind]| kinds.iter().any(|&k| table.get(k).is_some());
         Self {
+            any: table.iter().next().is_some(),
             chain: holds(&[ChainBreak, ChainJam]),
             contactor: holds(&[ContactorWelded, ContactorFailedOpen]),
             transducer: holds(&[SensorStuck, SensorBias, SensorDrift, SensorDropout, SensorSpikes]),

@@ -37,7 +37,7 @@ pub const fn drive_state(d: usize, k: usize) -> usize {
 }
 
 /// Everything the derivative needs that is not a state: constant over one RK4 stage.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct StageInputs {
     /// sin θ and cos θ of the supply angle θ = ωt + φ0 at the stage time, computed once per
     /// stage time (two RK4 stages and the step-end signals share them).
