@@ -134,7 +134,7 @@ impl Simulation {
         };
         sim.healthy_stage = {
             let faults = std::mem::take(&mut sim.state.faults);
-            let classes = std::mem::replace(&mut sim.fault_classes, FaultClasses::default());
+            let classes = std::mem::take(&mut sim.fault_classes);
             let healthy = sim.faulty_stage_at(0, [[false; 2]; DRIVES]);
             (sim.state.faults, sim.fault_classes) = (faults, classes);
             healthy
