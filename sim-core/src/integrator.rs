@@ -16,7 +16,8 @@ pub struct Scratch {
     /// step-end evaluation (for the signals) is the next step's first stage when nothing
     /// changed at the boundary.
     pub first_stage: Option<StageInputs>,
-    /// The chain's class constants of the last stage's loading.
+    /// The chain's class constants of the last stage's loading (of the one plant this scratch
+    /// is used with: each simulation has its own).
     pub classes: ClassCache,
 }
 

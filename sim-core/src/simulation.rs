@@ -444,8 +444,8 @@ impl Simulation {
     /// the RK4 sum of four equal zeros keeps their sign), and the later stages
     /// differ from the first in nothing that the derivative reads when nothing conducts (the
     /// supply is read only by conducting axes). Then every stage's state is x, every stage's
-    /// derivative +0, and the new state, k[0] and the signals are the ones there are. At rest
-    /// before a start, every state and rate is exactly constant.
+    /// derivative the same zeros, and the new state, k[0] and the signals are the ones there
+    /// are. At rest before a start, every state and rate is exactly constant.
     #[inline(always)]
     fn rests(&self, axes: &[[bool; 2]; DRIVES], [s1, s2, s3]: [&StageInputs; 3]) -> bool {
         let unread_differences = |s: &StageInputs| {
