@@ -829,3 +829,47 @@ impl FaultClasses {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn bits(v: &[f64]) -> Vec<u64> {
+        v.iter().map(|x| x.to_bits()).collect()
+    }
+
+    /// The substep that `rests` skips is the RK4 step's own result: from the rest before a
+    /// start, the integrator's step returns the state, k[0] and the signals to the bit. A second
+    /// of ticks (every substep skipped) then leaves the state as it was, and a start ends the
+    /// rest.
+    #[test]
+    fn a_substep_from_an_exact_rest_is_the_identity_that_is_skipped() {
+        let mut sim = Simulation::new(Params::joy_bls(), 1);
+        let x0 = sim.state.x.clone();
+        let axes = [[false; 2]; DRIVES];
+        let t = sim.now_ns();
+        let [s1, s2, s3] = [t, t + sim.h_ns / 2, t + sim.h_ns].map(|t| sim.stage_at(t, axes));
+        assert!(sim.rests(&axes, [&s1, &s2, &s3]), "the initial state is an exact rest");
+        let (mut x, mut scratch) = (x0.clone(), sim.scratch.clone());
+        let h = sim.h_ns as f64 * 1.0e-9;
+        let signals = sim.lanes.step(&sim.plant, &mut x, &mut scratch, h, [&s1, &s2, &s3]).expect("finite");
+        assert_eq!(bits(&x), bits(&x0), "the step's new state");
+        assert_eq!(bits(&scratch.k[0]), bits(&sim.scratch.k[0]), "the step's end derivative");
+        assert_eq!(signals, sim.signals);
+
+        for _ in 0..1000 {
+            sim.step(&Inputs { commands: &[] });
+        }
+        assert_eq!(bits(&sim.state.x), bits(&x0), "a second at rest");
+
+        sim.step(&Inputs { commands: &[Command::Start { order: None }] });
+        for _ in 0..1000 {
+            sim.step(&Inputs { commands: &[] });
+        }
+        assert_ne!(bits(&sim.state.x), bits(&x0), "started, the plant moves");
+        let t = sim.now_ns();
+        let (_, axes) = sim.conduction(t);
+        let [s1, s2, s3] = [t, t + sim.h_ns / 2, t + sim.h_ns].map(|t| sim.stage_at(t, axes));
+        assert!(!sim.rests(&axes, [&s1, &s2, &s3]), "running is no rest");
+    }
+}
