@@ -12,10 +12,6 @@ pub struct Scratch {
     /// A stage's state, then the new state, swapped in when finite (so a state that is not
     /// needs no copy to be kept).
     pub tmp: Vec<f64>,
-    /// The stage inputs `k[0]` holds the derivative of the current state at, if it does: the
-    /// step-end evaluation (for the signals) is the next step's first stage when nothing
-    /// changed at the boundary.
-    pub first_stage: Option<StageInputs>,
     /// The chain's class constants of the last stage's loading (of the one plant this scratch
     /// is used with: each simulation has its own).
     pub classes: ClassCache,
@@ -23,12 +19,7 @@ pub struct Scratch {
 
 impl Scratch {
     pub fn new(n: usize) -> Self {
-        Self {
-            k: std::array::from_fn(|_| vec![0.0; n]),
-            tmp: vec![0.0; n],
-            first_stage: None,
-            classes: ClassCache::default(),
-        }
+        Self { k: std::array::from_fn(|_| vec![0.0; n]), tmp: vec![0.0; n], classes: ClassCache::default() }
     }
 }
 

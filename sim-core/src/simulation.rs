@@ -49,9 +49,16 @@ pub struct Simulation {
     supply_table: supply::SinCosTable,
     substeps_per_tick: u32,
     substeps_per_sample: u64,
-    /// The stage inputs at the last substep's end, which the next substep starts from, while no
-    /// command has changed what they depend on (the faults and the load).
-    next_stage: Option<StageInputs>,
+    /// The stage inputs at the last substep's end (or at the state the simulation was made
+    /// from).
+    last_stage: StageInputs,
+    /// Whether no command has changed what `last_stage` depends on (the faults and the load)
+    /// since: the next substep then starts from it, rather than from a stage of its own.
+    last_stage_current: bool,
+    /// Whether `scratch.k[0]` holds the derivative of the current state at `last_stage` (the
+    /// step-end evaluation, which is then the next step's first; an open-stator flux reset
+    /// ends that).
+    k1_at_last_stage: bool,
     /// Which classes of fault the table holds, for the checks each substep skips without them.
     fault_classes: FaultClasses,
     /// The stage inputs with an empty fault table (at t = 0): their fields that do not depend
@@ -124,7 +131,9 @@ impl Simulation {
             supply_table: supply::SinCosTable::new(period_ns, h_ns / 2, params.supply.phase_angle_rad),
             substeps_per_tick: params.substeps_per_tick(),
             substeps_per_sample: sample_ns / h_ns,
-            next_stage: None,
+            last_stage: StageInputs::default(),
+            last_stage_current: false,
+            k1_at_last_stage: false,
             fault_classes: FaultClasses::of(&state.faults),
             healthy_stage: StageInputs::default(),
             v_ref: params.reference_speed_m_s(),
@@ -141,7 +150,7 @@ impl Simulation {
         };
         let st = sim.stage_at(sim.now_ns(), sim.state.conducted);
         sim.signals = sim.plant.derivatives(&sim.state.x, &mut sim.scratch.k[0], &st);
-        sim.scratch.first_stage = Some(st);
+        (sim.last_stage, sim.k1_at_last_stage) = (st, true);
         sim.outputs.faults = sim.state.faults;
         sim.fill_outputs();
         sim
@@ -330,7 +339,7 @@ impl Simulation {
     fn control_tick(&mut self, inputs: &Inputs<'_>) {
         self.outputs.verdict_count = 0;
         if !inputs.commands.is_empty() {
-            self.next_stage = None;
+            self.last_stage_current = false;
         }
         for (i, cmd) in inputs.commands.iter().enumerate() {
             let v = if i < MAX_COMMANDS_PER_TICK {
@@ -370,7 +379,7 @@ impl Simulation {
                     let flux = |j: usize| drive_state(d, axis * 3 + j);
                     let x = &mut self.state.x;
                     x[flux(0)] = self.plant.motor.open_stator_flux(x[flux(1)], x[flux(2)]);
-                    self.scratch.first_stage = None;
+                    self.k1_at_last_stage = false;
                 }
             }
         }
@@ -381,20 +390,14 @@ impl Simulation {
             }
         }
         let h = self.h_ns as f64 * 1.0e-9;
-        // Whether `k[0]` holds the derivative at s1 already. `next_stage` and `first_stage` are
-        // the same last stage when both are kept, so then only the conduction can differ.
-        let (s1, k1_current) = match self.next_stage.take() {
-            Some(s) => {
-                debug_assert!(self.scratch.first_stage.as_ref().is_none_or(|f| f.same_bits(&s)));
-                (
-                    StageInputs { conducts: axes, ..s },
-                    self.scratch.first_stage.is_some() && s.conducts == axes,
-                )
-            }
-            None => {
-                let s1 = self.stage_at(t_ns, axes);
-                (s1, self.scratch.first_stage.as_ref().is_some_and(|s| s.same_bits(&s1)))
-            }
+        // Whether `k[0]` holds the derivative at s1 already: from the last stage kept, only
+        // the conduction can differ; after a command, the stage is made anew and compared.
+        let last = self.last_stage;
+        let (s1, k1_current) = if self.last_stage_current {
+            (StageInputs { conducts: axes, ..last }, self.k1_at_last_stage && last.conducts == axes)
+        } else {
+            let s1 = self.stage_at(t_ns, axes);
+            (s1, self.k1_at_last_stage && last.same_bits(&s1))
         };
         let s2 = self.stage_at(t_ns + self.h_ns / 2, axes);
         let s3 = self.stage_at(t_ns + self.h_ns, axes);
@@ -417,8 +420,7 @@ impl Simulation {
                 self.signals = self.plant.derivatives(&self.state.x, &mut self.scratch.k[0], &s3);
             }
         }
-        self.scratch.first_stage = Some(s3);
-        self.next_stage = Some(s3);
+        (self.last_stage, self.last_stage_current, self.k1_at_last_stage) = (s3, true, true);
         let t_end = t_ns + self.h_ns;
         self.protect(h, drive_on, &s3);
         let substep_index = t_end / self.h_ns;
@@ -448,14 +450,14 @@ impl Simulation {
     /// are. At rest before a start, every state and rate is exactly constant.
     #[inline(always)]
     fn rests(&self, axes: &[[bool; 2]; DRIVES], [s1, s2, s3]: [&StageInputs; 3]) -> bool {
-        let unread_differences = |s: &StageInputs| {
+        let same_but_for_the_supply = |s: &StageInputs| {
             s.loading_bits() == s1.loading_bits()
                 && s.chain_faults == s1.chain_faults
                 && (0..DRIVES).all(|d| s.gear_wear[d].to_bits() == s1.gear_wear[d].to_bits())
         };
         *axes == [[false; 2]; DRIVES]
-            && unread_differences(s2)
-            && unread_differences(s3)
+            && same_but_for_the_supply(s2)
+            && same_but_for_the_supply(s3)
             && self.scratch.k[0].iter().zip(&self.state.x).all(|(&k, &x)| {
                 // x + c·(−0) is x for every x, x + c·(+0) for every x but −0.
                 k == 0.0 && (k.is_sign_negative() || x.to_bits() != (-0.0f64).to_bits())

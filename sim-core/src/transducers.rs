@@ -102,38 +102,11 @@ impl Transducers {
     }
 
     /// [`Self::sample`] at sim time `t_ns` with the transducer faults TS–TP of each channel
-    /// (src/transducer_faults.rs); a neutral channel takes exactly the healthy path.
-    pub fn sample_faulty(
-        &mut self,
-        x: &[f64; CHANNELS],
-        sigma_multiplier: &[f64; CHANNELS],
-        faults: &[ChannelFault; CHANNELS],
-        t_ns: u64,
-    ) {
-        match self.lanes {
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: `Lanes::Avx2` is only made after the CPU reported AVX2.
-            Lanes::Avx2 => unsafe { self.sample_avx2(x, sigma_multiplier, faults, t_ns) },
-            _ => self.sample_with(x, sigma_multiplier, faults, t_ns),
-        }
-    }
-
-    /// [`Self::sample_with`] built with AVX2 (the rounding to a step is then an instruction
-    /// sequence, not a call); no FMA, so the same bits.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn sample_avx2(
-        &mut self,
-        x: &[f64; CHANNELS],
-        sigma_multiplier: &[f64; CHANNELS],
-        faults: &[ChannelFault; CHANNELS],
-        t_ns: u64,
-    ) {
-        self.sample_with(x, sigma_multiplier, faults, t_ns)
-    }
-
+    /// (src/transducer_faults.rs); a neutral channel takes exactly the healthy path. Inlined, so
+    /// that the simulation's AVX2 build of its tick builds this too (the rounding to a step is
+    /// then an instruction sequence, not a call).
     #[inline(always)]
-    fn sample_with(
+    pub fn sample_faulty(
         &mut self,
         x: &[f64; CHANNELS],
         sigma_multiplier: &[f64; CHANNELS],
