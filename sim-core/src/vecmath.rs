@@ -44,6 +44,37 @@ pub fn tanh(x: f64) -> f64 {
     f64::copysign(t, x)
 }
 
+/// [`tanh`] of four values, with the same bits lane by lane. Each of tanh's two forms is
+/// computed only when a lane needs it: the chain's nodes come in runs of like speeds, so a group
+/// of four is mostly near 0 or mostly not, and a vector loop of [`tanh`] pays for both forms.
+#[inline(always)]
+pub fn tanh4(x: [f64; 4]) -> [f64; 4] {
+    // Plain loops over the lanes, not `array::map`, which is not always inlined.
+    let lanes = |f: &dyn Fn(usize) -> f64| {
+        let mut v = [0.0; 4];
+        for (l, v) in v.iter_mut().enumerate() {
+            *v = f(l);
+        }
+        v
+    };
+    let mut y = [0.0; 4];
+    let mut near_count = 0;
+    for l in 0..4 {
+        y[l] = x[l].abs();
+        near_count += usize::from(y[l] < TANH_NEAR);
+    }
+    let far = || lanes(&|l| 1.0 - 2.0 / (exp(2.0 * if y[l] > 20.0 { 20.0 } else { y[l] }) + 1.0));
+    let t = match near_count {
+        4 => lanes(&|l| near(y[l])),
+        0 => far(),
+        _ => {
+            let (far, near) = (far(), lanes(&|l| near(y[l])));
+            lanes(&|l| if y[l] < TANH_NEAR { near[l] } else { far[l] })
+        }
+    };
+    lanes(&|l| f64::copysign(t[l], x[l]))
+}
+
 /// Below this |x|, [`tanh`] is its Taylor polynomial.
 pub const TANH_NEAR: f64 = 0.0625;
 
@@ -112,6 +143,35 @@ mod tests {
                 assert_eq!(tanh_near(x).to_bits(), tanh(x).to_bits(), "{x:e}");
             }
         }
+    }
+
+    #[test]
+    fn tanh4_gives_tanhs_bits_in_every_mix_of_near_and_far_lanes() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        for case in 0..200_000u64 {
+            // Per lane: near 0 (|x| < 1/16), between, or beyond the saturation, by the case's bits.
+            let x: [f64; 4] = std::array::from_fn(|l| {
+                let u = (next() >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+                let scale = [0.1, 4.0, 50.0][((case >> (2 * l)) % 3) as usize];
+                u * scale
+            });
+            let want = x.map(tanh);
+            let got = tanh4(x);
+            for l in 0..4 {
+                assert_eq!(got[l].to_bits(), want[l].to_bits(), "case {case} lane {l}: x {:e}", x[l]);
+            }
+        }
+        // The bounds of the two forms, the signed zeros, and NaN.
+        let edges = [TANH_NEAR, -TANH_NEAR, 0.0, -0.0];
+        assert_eq!(tanh4(edges).map(f64::to_bits), edges.map(tanh).map(f64::to_bits));
+        assert_eq!(tanh4([20.0, -20.0, 19.5, 1.0e3]), [1.0, -1.0, 1.0, 1.0]);
+        assert!(tanh4([f64::NAN, 0.01, 1.0, 30.0])[0].is_nan());
     }
 
     #[test]

@@ -88,8 +88,9 @@ fn net_spring_forces<const SLACK: bool>(v: &[f64], f: &[f64], dv: &mut [f64], cd
 
 /// dv[i] = node(i, tanh(v_i/v_ε)) over a run of nodes. Running, every node's tanh is exactly ±1:
 /// then the sign alone (same bits, less work), taken first and checked in the same pass;
-/// creeping, every node's tanh is its polynomial near 0 (no exp, no division); in between, the
-/// branch-free tanh. The loops vectorise.
+/// creeping, every node's tanh is its polynomial near 0 (no exp, no division); in between (a
+/// run-down), four nodes at a time, each group with only the forms of tanh its nodes need
+/// ([`vecmath::tanh4`]). The loops vectorise.
 #[inline(always)]
 fn fill_with_resistance_sign(
     dv: &mut [f64],
@@ -111,10 +112,18 @@ fn fill_with_resistance_sign(
         for i in 0..len {
             dv[i] = node(i, vecmath::tanh_near(v[i] * inv_v_eps));
         }
-    } else {
-        for i in 0..len {
-            dv[i] = node(i, vecmath::tanh(v[i] * inv_v_eps));
+        return;
+    }
+    let groups = len / 4;
+    for g in 0..groups {
+        let i = 4 * g;
+        let t = vecmath::tanh4([0, 1, 2, 3].map(|l| v[i + l] * inv_v_eps));
+        for l in 0..4 {
+            dv[i + l] = node(i + l, t[l]);
         }
+    }
+    for i in 4 * groups..len {
+        dv[i] = node(i, vecmath::tanh(v[i] * inv_v_eps));
     }
 }
 
