@@ -326,12 +326,6 @@ impl ChainModel {
         let (dv, df) = d.split_at_mut(m);
         let (k, cd) = (self.stiffness, self.damping);
         assert!(m >= 2 && v.len() == m && f.len() == m && dv.len() == m && df.len() == m);
-        // Spring rates: the elastic force follows the stretch rate, taut or slack (when slack,
-        // −F/k is the slack length taken up).
-        for ((d, &ahead), &here) in df[..m - 1].iter_mut().zip(&v[1..]).zip(&v[..m - 1]) {
-            *d = k * (ahead - here);
-        }
-        df[m - 1] = k * (v[0] - v[m - 1]);
         // A broken or jammed chain takes the general pass, whose net spring forces the fault hooks
         // can change; the healthy chain never pays for them.
         let faulted = s.chain_faults.breaks.iter().any(Option::is_some)
@@ -342,6 +336,13 @@ impl ChainModel {
             (false, false) => self.accelerate_damped::<false>(dv, v, f, cc, drive_force, &s.chain_faults),
             (true, false) => self.accelerate_damped::<true>(dv, v, f, cc, drive_force, &s.chain_faults),
         }
+        // Spring rates, after the accelerations: the RK4 pass that follows reads the rates in
+        // order, and the ones stored last are then read last. The elastic force follows the
+        // stretch rate, taut or slack (when slack, −F/k is the slack length taken up).
+        for ((d, &ahead), &here) in df[..m - 1].iter_mut().zip(&v[1..]).zip(&v[..m - 1]) {
+            *d = k * (ahead - here);
+        }
+        df[m - 1] = k * (v[0] - v[m - 1]);
     }
 
     /// Without Kelvin–Voigt damping (the default) a segment's force depends on its own state
