@@ -62,6 +62,19 @@ pub(crate) fn run(
     seed: u64,
     hashing: bool,
 ) -> (f64, f64, u64) {
+    run_split(params, scenario, faults, seed, hashing, &mut [])
+}
+
+/// [`run`], with the wall time of each simulated second s in `seconds[s]` (as many as it holds):
+/// where in a scenario the time goes (`scripts/model-pair.sh --phases`).
+pub(crate) fn run_split(
+    params: &Params,
+    scenario: Scenario,
+    faults: &str,
+    seed: u64,
+    hashing: bool,
+    seconds: &mut [f64],
+) -> (f64, f64, u64) {
     let mut sim = Simulation::new(params.clone(), seed);
     let mut timeline = scenario.timeline(sim.tick_ns());
     for f in sim_core::fault::parse_fault_arg(faults).unwrap_or_else(|e| refuse(e)) {
@@ -73,7 +86,14 @@ pub(crate) fn run(
     let mut batch: Vec<Command> = Vec::with_capacity(timeline.len());
     let t = Instant::now();
     let cpu = thread_cpu_s();
+    let mut second_start = t;
     for k in 0..40_000 {
+        let second = (k / 1000) as usize;
+        if k % 1000 == 0 && second > 0 && second <= seconds.len() {
+            let now = Instant::now();
+            seconds[second - 1] = (now - second_start).as_secs_f64();
+            second_start = now;
+        }
         batch.clear();
         while next < timeline.len() && timeline[next].tick == k {
             batch.push(timeline[next].command);
@@ -85,6 +105,9 @@ pub(crate) fn run(
         } else {
             std::hint::black_box(o.v_n_m_s);
         }
+    }
+    if let Some(last) = seconds.get_mut(39) {
+        *last = second_start.elapsed().as_secs_f64();
     }
     (t.elapsed().as_secs_f64(), thread_cpu_s() - cpu, hash.0)
 }

@@ -17,3 +17,16 @@ pub extern "C" fn run_s8(hashing: bool) -> u64 {
     let scenario = "S8".parse().expect("S8 is a scenario");
     model_run::run(&sim_core::Params::joy_bls(), scenario, "U0", 1, hashing).2
 }
+
+/// The same run, unhashed, with the wall time (s) of each of its 40 simulated seconds written to
+/// `out[0..40]`.
+///
+/// # Safety
+/// `out` points to 40 writable f64.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn run_s8_seconds(out: *mut f64) {
+    let scenario = "S8".parse().expect("S8 is a scenario");
+    // SAFETY: the caller gives 40 writable f64.
+    let seconds = unsafe { std::slice::from_raw_parts_mut(out, 40) };
+    model_run::run_split(&sim_core::Params::joy_bls(), scenario, "U0", 1, false, seconds);
+}
