@@ -9,13 +9,12 @@
 pub const WIDTH: usize = 8;
 type Channels = [f64; WIDTH];
 
+#[cfg(test)]
 use crate::integrator::Lanes;
 
-/// √(−2 ln u1)·cos(2π u2) lane by lane, each lane the bits of
-/// `libm::sqrt(-2.0 * libm::log(u1)) * libm::cos(2.0 * PI * u2)`. Built twice, as the
-/// integrator's substep is, and chosen by the same [`Lanes`]: the same operations (no FMA) in
-/// both builds, so the same bits.
-pub fn standard_normals(lanes: Lanes, u1: &Channels, u2: &Channels) -> Channels {
+/// [`normals`] in the build `lanes` names (a test compares the two).
+#[cfg(test)]
+fn standard_normals(lanes: Lanes, u1: &Channels, u2: &Channels) -> Channels {
     match lanes {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `Avx2` is only made by `Lanes::detect`, after the CPU reported AVX2.
@@ -24,14 +23,18 @@ pub fn standard_normals(lanes: Lanes, u1: &Channels, u2: &Channels) -> Channels 
     }
 }
 
-#[cfg(target_arch = "x86_64")]
+#[cfg(all(test, target_arch = "x86_64"))]
 #[target_feature(enable = "avx2")]
 fn standard_normals_avx2(u1: &Channels, u2: &Channels) -> Channels {
     normals(u1, u2)
 }
 
+/// √(−2 ln u1)·cos(2π u2) lane by lane, each lane the bits of
+/// `libm::sqrt(-2.0 * libm::log(u1)) * libm::cos(2.0 * PI * u2)`. Inlined into the caller's
+/// build: the simulation's tick, built twice as the integrator's substep is (the same
+/// operations, no FMA, so the same bits).
 #[inline(always)]
-fn normals(u1: &Channels, u2: &Channels) -> Channels {
+pub fn normals(u1: &Channels, u2: &Channels) -> Channels {
     let radius = log(u1).map(|l| (-2.0 * l).sqrt());
     let angle = u2.map(|u| 2.0 * std::f64::consts::PI * u);
     let cos = cos(&angle);

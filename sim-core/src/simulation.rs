@@ -156,11 +156,10 @@ impl Simulation {
         sim
     }
 
-    /// Which build of the RK4 substep and of the transducers' normal draws runs: the widest the
-    /// CPU has by default. Both give the same bits; tests and benchmarks pick one.
+    /// Which build of the tick (its RK4 substeps, protections and sampling) runs: the widest
+    /// the CPU has by default. Both give the same bits; tests and benchmarks pick one.
     pub fn set_lanes(&mut self, lanes: Lanes) {
         self.lanes = lanes;
-        self.transducers.set_lanes(lanes);
     }
 
     pub fn params(&self) -> &Params {

@@ -7,7 +7,6 @@
 //! six channels' draws are formed together by a vectorised port of those two (src/box_muller.rs).
 
 use crate::box_muller;
-use crate::integrator::Lanes;
 use crate::params::Params;
 use crate::transducer_faults::{self, ChannelFault};
 use rand::rngs::ChaCha8Rng;
@@ -65,8 +64,6 @@ pub struct Transducers {
     steps: [f64; CHANNELS],
     held: [f64; CHANNELS],
     seed: u64,
-    /// Which build forms the normal draws (the simulation's choice for its substep).
-    lanes: Lanes,
 }
 
 impl Transducers {
@@ -81,7 +78,6 @@ impl Transducers {
             steps: std::array::from_fn(|c| (specs[c].max - specs[c].min) / levels),
             held: [0.0; CHANNELS],
             seed,
-            lanes: Lanes::detect(),
         }
     }
 
@@ -89,11 +85,6 @@ impl Transducers {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(channel as u64 + 1);
         rng
-    }
-
-    /// Which build forms the normal draws; both give the same bits.
-    pub fn set_lanes(&mut self, lanes: Lanes) {
-        self.lanes = lanes;
     }
 
     /// Samples every channel from the true values `x`; `sigma_multiplier` is U4–U6's effect.
@@ -121,7 +112,7 @@ impl Transducers {
         for c in 0..CHANNELS {
             (u1[c], u2[c]) = uniform_pair(&mut self.rngs[c]);
         }
-        let normals = box_muller::standard_normals(self.lanes, &u1, &u2);
+        let normals = box_muller::normals(&u1, &u2);
         for c in 0..CHANNELS {
             let z = normals[c];
             let s = &self.specs[c];
