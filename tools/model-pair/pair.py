@@ -12,9 +12,9 @@ import statistics
 import sys
 import time
 
-# S8's phases by simulated second: at rest until the start at 1 s; the run-up and the load ramp
-# to 9 s (the start's transient in the first three seconds); running loaded; unloaded from the
-# ramp's end at 30 s (the ramp from 22 s); stopped at 34 s and run down.
+# S8's phases by simulated second: at rest until the start at 1 s; the start's transient; running
+# (the load ramps up to 9 s and down from 22 s); the light load, from 28 s, where the gear
+# efficiency leaves its saturated range, to the stop at 34 s; the run-down.
 PHASES = [("rest", 0, 1), ("start", 1, 4), ("running", 4, 28), ("unloading", 28, 35), ("run-down", 35, 40)]
 
 
