@@ -37,11 +37,16 @@ pub fn exp(z: f64) -> f64 {
 #[inline(always)]
 pub fn tanh(x: f64) -> f64 {
     let y = x.abs();
+    let t = if y < TANH_NEAR { near(y) } else { far(y) };
+    f64::copysign(t, x)
+}
+
+/// tanh y for y ≥ 0 by its exp form, which [`tanh`] takes from [`TANH_NEAR`] on.
+#[inline(always)]
+fn far(y: f64) -> f64 {
     // Beyond 20 the result is 1 in f64 anyway; the clamp keeps exp in range.
     let y_clamped = if y > 20.0 { 20.0 } else { y };
-    let far = 1.0 - 2.0 / (exp(2.0 * y_clamped) + 1.0);
-    let t = if y < TANH_NEAR { near(y) } else { far };
-    f64::copysign(t, x)
+    1.0 - 2.0 / (exp(2.0 * y_clamped) + 1.0)
 }
 
 /// [`tanh`] of four values, with the same bits lane by lane. Each of tanh's two forms is
@@ -63,12 +68,11 @@ pub fn tanh4(x: [f64; 4]) -> [f64; 4] {
         y[l] = x[l].abs();
         near_count += usize::from(y[l] < TANH_NEAR);
     }
-    let far = || lanes(&|l| 1.0 - 2.0 / (exp(2.0 * if y[l] > 20.0 { 20.0 } else { y[l] }) + 1.0));
     let t = match near_count {
         4 => lanes(&|l| near(y[l])),
-        0 => far(),
+        0 => lanes(&|l| far(y[l])),
         _ => {
-            let (far, near) = (far(), lanes(&|l| near(y[l])));
+            let (far, near) = (lanes(&|l| far(y[l])), lanes(&|l| near(y[l])));
             lanes(&|l| if y[l] < TANH_NEAR { near[l] } else { far[l] })
         }
     };
