@@ -839,6 +839,34 @@ mod tests {
         v.iter().map(|x| x.to_bits()).collect()
     }
 
+    /// `healthy_stage` is kept from the simulation's making: with an empty fault table, a stage
+    /// made from it is the general path's to the bit, at any time and conduction, through S8's
+    /// load ramps, and again after a fault has come and gone.
+    #[test]
+    fn the_healthy_stage_template_is_the_general_paths_stage() {
+        let mut sim = Simulation::new(Params::joy_bls(), 1);
+        let s8: crate::Scenario = "S8".parse().expect("S8 is a scenario");
+        let mut timeline = s8.timeline(sim.tick_ns());
+        let fault = crate::fault::parse_fault_arg("U1").expect("U1 parses")[0];
+        timeline.push(crate::scenario::TimedCommand { tick: 12_000, command: Command::InjectFault(fault) });
+        timeline.push(crate::scenario::TimedCommand { tick: 13_000, command: Command::ClearFault(None) });
+        timeline.sort_by_key(|c| c.tick);
+        let (mut next, mut compared) = (0, 0);
+        for k in 0..40_000u64 {
+            let batch: Vec<Command> =
+                timeline[next..].iter().take_while(|c| c.tick == k).map(|c| c.command).collect();
+            next += batch.len();
+            sim.step(&Inputs { commands: &batch });
+            if k % 97 == 0 && !sim.fault_classes.any {
+                let t = sim.now_ns() + sim.h_ns / 2;
+                let (_, axes) = sim.conduction(t);
+                assert!(sim.stage_at(t, axes).same_bits(&sim.faulty_stage_at(t, axes)), "tick {k}");
+                compared += 1;
+            }
+        }
+        assert!(compared > 390, "{compared} ticks compared: the fault's second is left out, no more");
+    }
+
     /// The substep that `rests` skips is the RK4 step's own result: from the rest before a
     /// start, the integrator's step returns the state, k[0] and the signals to the bit. A second
     /// of ticks (every substep skipped) then leaves the state as it was, and a start ends the
